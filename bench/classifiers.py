@@ -67,8 +67,12 @@ def _peak_mib() -> float:
 def measure(n: int, mode: str, iterations: int, repeats: int) -> dict[str, float]:
     """One measurement, in this process: seconds and memory for training one ensemble."""
     X, y = covers_data(n)
-    options = {"max_iter": iterations, "patience": iterations + 1, "max_tries": 1,
-               "fail_loss": float("inf")}
+    options = {
+        "max_iter": iterations,
+        "patience": iterations + 1,
+        "max_tries": 1,
+        "fail_loss": float("inf"),
+    }
     # warm up: torch loads kernels and allocator pools on first use; keep that out of "+MiB"
     MLPEnsemble(n_members=MEMBERS, **{**options, "max_iter": 2}).fit(X[:2], np.array([0, 1]))
     before = _peak_mib()
@@ -83,8 +87,12 @@ def measure(n: int, mode: str, iterations: int, repeats: int) -> dict[str, float
             MLPEnsemble(n_members=MEMBERS, seed=0, batch_rows=rows, **options).fit(X, y)
         wall.append(time.perf_counter() - start)
         cpu.append(time.process_time() - start_cpu)
-    return {"wall": min(wall), "cpu": min(cpu), "peak_mib": _peak_mib(),
-            "rise_mib": _peak_mib() - before}
+    return {
+        "wall": min(wall),
+        "cpu": min(cpu),
+        "peak_mib": _peak_mib(),
+        "rise_mib": _peak_mib() - before,
+    }
 
 
 def main() -> None:
@@ -98,24 +106,41 @@ def main() -> None:
         n, mode = int(args.measure[0]), args.measure[1]
         print(json.dumps(measure(n, mode, args.iterations, args.repeats)))
         return
-    print(f"{MEMBERS}-member ensemble, {args.iterations} full-batch Adam steps, one torch thread, "
-          f"best of {args.repeats}")
-    print(f"{'examples':>9}{'mode':>9}{'wall s':>9}{'CPU s':>8}{'CPU ms/step':>13}"
-          f"{'peak MiB':>10}{'+MiB':>7}{'CPU speed-up':>14}")
+    print(
+        f"{MEMBERS}-member ensemble, {args.iterations} full-batch Adam steps, one torch thread, "
+        f"best of {args.repeats}"
+    )
+    print(
+        f"{'examples':>9}{'mode':>9}{'wall s':>9}{'CPU s':>8}{'CPU ms/step':>13}"
+        f"{'peak MiB':>10}{'+MiB':>7}{'CPU speed-up':>14}"
+    )
     for n in args.sizes:
         loop_cpu = 0.0
         for mode in ("loop", "batch10", "default"):
             out = subprocess.run(
-                [sys.executable, __file__, "--iterations", str(args.iterations),
-                 "--repeats", str(args.repeats), "--measure", str(n), mode],
-                capture_output=True, text=True, check=True,
+                [
+                    sys.executable,
+                    __file__,
+                    "--iterations",
+                    str(args.iterations),
+                    "--repeats",
+                    str(args.repeats),
+                    "--measure",
+                    str(n),
+                    mode,
+                ],
+                capture_output=True,
+                text=True,
+                check=True,
             )
             r = json.loads(out.stdout.strip().splitlines()[-1])
             loop_cpu = r["cpu"] if mode == "loop" else loop_cpu
             speed = f"{loop_cpu / r['cpu']:.1f}x" if mode != "loop" else ""
-            print(f"{n:>9}{mode:>9}{r['wall']:>9.2f}{r['cpu']:>8.2f}"
-                  f"{1000 * r['cpu'] / args.iterations:>13.2f}{r['peak_mib']:>10.0f}"
-                  f"{r['rise_mib']:>7.1f}{speed:>14}")
+            print(
+                f"{n:>9}{mode:>9}{r['wall']:>9.2f}{r['cpu']:>8.2f}"
+                f"{1000 * r['cpu'] / args.iterations:>13.2f}{r['peak_mib']:>10.0f}"
+                f"{r['rise_mib']:>7.1f}{speed:>14}"
+            )
 
 
 if __name__ == "__main__":

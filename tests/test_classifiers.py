@@ -194,7 +194,7 @@ def test_batched_ensemble_equals_a_loop_over_members() -> None:
 def test_numpy_inference_equals_the_torch_forward_pass() -> None:
     X, y = _data()
     clf = MLPEnsemble(n_members=3, max_iter=200, seed=1).fit(X, y)
-    logits = MLPEnsemble._forward(clf.params_, clf._tensor(X))
+    logits = MLPEnsemble._forward(clf.params_, clf._tensor(X).expand(3, *X.shape))
     np.testing.assert_allclose(clf.member_proba(X), torch.sigmoid(logits).numpy(), atol=1e-5)
 
 

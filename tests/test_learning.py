@@ -150,11 +150,6 @@ def test_learned_predicates_recover_the_reference_operators(
     assert equal_up_to_renaming([p.operator for p in partitions], domain.reference_operators())
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured 42/50 (5 planning, 3 execution failures): the learned samplers miss "
-    "the issue's bar of 45; strict, so this flags the day it passes",
-)
 def test_learned_predicates_operators_and_samplers_solve_45_of_50(
     domain: PickPlace1D, demos: list[Transition], ensemble: LearnedInterpretation
 ) -> None:

@@ -46,11 +46,18 @@ def _network(n_in: int, hidden: Sequence[int], n_out: int) -> torch.nn.Sequentia
 
 
 def _spread(values: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    """Mean and standard deviation per column, a zero deviation replaced by 1."""
-    std = values.std(axis=0)
+    """Shift and scale per column: the minimum, and the range raised to at least 1.
+
+    A column spanning less than 1 is shifted but not stretched (the authors' choice).
+    Standardising instead stretches small-range columns, and with them their noise: on
+    PickPlace1D, where the hand must land within 0.003 of a target's centre, samples
+    from standardised fits covered the target in 56% of draws against 83% here (3,000
+    iterations, expert-labelled demonstrations).
+    """
+    low = values.min(axis=0)
     return (
-        torch.as_tensor(values.mean(axis=0), dtype=torch.float32),
-        torch.as_tensor(np.where(std > 1e-8, std, 1.0), dtype=torch.float32),
+        torch.as_tensor(low, dtype=torch.float32),
+        torch.as_tensor(np.maximum(values.max(axis=0) - low, 1.0), dtype=torch.float32),
     )
 
 

@@ -1,9 +1,25 @@
 """The paper's neural predicate classifiers: an ensemble of MLPs, and a single MLP.
 
-Each member is an MLP (two hidden layers of 32, ReLU, a sigmoid output) with every weight
-and bias drawn from N(0, 1): the paper's wide initialisation, which makes members disagree
-where the data leave room. The price is that some members fail to train, so failures are
-detected and retried with fresh weights (see :meth:`MLPEnsemble.fit`).
+Each member is an MLP (two hidden layers of 32, ReLU, a sigmoid output) with its weights
+and biases drawn from N(0, 1): the paper's wide initialisation, which makes members
+disagree where the data leave room (the authors' code keeps torch's small default biases;
+in a run here with those, the solved count collapsed once, from 38 to 7 of 50). The
+price is that some members fail to train, so failures are detected and retried with
+fresh weights (see :meth:`MLPEnsemble.fit`).
+
+Two choices of the authors' code, where the paper is silent, decide how fast the active
+loop learns, and both are defaults here (measured in docs/results.md):
+
+* balancing: when one class is rarer, each member trains on all of its examples and an
+  equal number of the other class, drawn with the member's own seed. Members then see
+  different data and disagree wherever the rare class's examples leave room, so entropy
+  stays high along the unexplored parts of a thin positive region (PickPlace1D's
+  ``Covers`` band), and the query policy asks there. Trained on all rows, the members
+  agreed, confidently, on "false" along most of that band, and a run after 42
+  transitions solved 2 of 50 tasks.
+* a column is shifted by its minimum and divided by its range only where the range
+  exceeds ``min_scale`` (1): small-range columns (widths, flags) are not stretched to
+  [0, 1], so the random first layer does not weigh them like poses.
 
 Members are trained together: their weights are stacked into (k, ...) tensors and one
 ``torch.baddbmm`` per layer runs every member's forward pass. The loss is the sum of the
@@ -16,7 +32,7 @@ one big batch is slower than a loop; measured (CPU ms per step of all ten member
 3): 500 rows: loop 5.6, batches of 10: 1.6; 2,000 rows: loop 10.1, of 5: 5.4, of 10: 7.6;
 5,000 rows: loop 18.8, of 2: 13.3, of 10: 24.3. See bench/classifiers.py.
 
-Inputs are min-max normalised with the training data's range; training is full batch.
+Training is full batch.
 The sigmoid is folded into the loss (``binary_cross_entropy_with_logits``), which is the
 same function, computed without overflow for the large logits N(0, 1) weights produce.
 """
@@ -25,6 +41,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -39,6 +56,9 @@ log = logging.getLogger(__name__)
 
 Params = list[torch.Tensor]
 
+#: training steps between two looks at the members' losses (see MLPEnsemble._train)
+_CHECK_EVERY = 50
+
 
 class MLPEnsemble:
     """k MLPs trained together; P(true) is the mean of the members' probabilities.
@@ -46,13 +66,17 @@ class MLPEnsemble:
     Hyperparameters (defaults chosen on PickPlace1D's expert-labelled demonstration states):
 
     * ``max_iter``: full-batch Adam steps. The paper's 100,000 takes minutes per retraining
-      on two cores. On PickPlace1D every member fits its training set by 4,000 steps
-      (worst member's loss 0.04 for Covers, 0.01 for Holding), and agreement with the
-      expert on 1,000 random-action states (tests/test_learning.py) is 96.4% after 1,000
-      steps, 98.0% after 2,000, 98.9% after 4,000 and 99.3% after 10,000 at three times
-      the cost (21 s against 67 s for the three predicates here).
+      on two cores; on PickPlace1D every member fits its training set within 4,000.
+    * ``tol``: stop once every member's loss on every one of its training rows is below
+      this: each member then gives every training example a probability within
+      1 - exp(-tol) of its label, so the ensemble's entropy there stays below the query
+      policy's alpha (0.005 nats: p > 0.995, entropy < 0.034 nats). Fits of predicates
+      that are easy to separate stop after a few hundred steps. A looser rule, mean
+      loss below 0.01, left members so unsure of easy examples that the entropy policy
+      asked about Holding twice as often.
     * ``patience`` / ``min_improvement``: stop once no member's loss has fallen by more
       than ``min_improvement`` for ``patience`` steps.
+    * ``common_per_rare`` and ``min_scale``: see the module's docstring.
     * ``max_tries``: attempts per member, fresh weights each time, before it is dropped.
     * ``fail_loss``: a member has failed to train when its final mean loss is NaN or above
       this (0.5 nats: not clearly better than a coin's ln 2 = 0.69), or when it predicts
@@ -81,11 +105,14 @@ class MLPEnsemble:
         max_iter: int = 4000,
         patience: int = 500,
         min_improvement: float = 1e-4,
+        tol: float = 0.005,
         max_tries: int = 5,
         fail_loss: float = 0.5,
         batch_rows: int = 10_000,
         warm_start: bool = False,
         warm_iter: int = 1000,
+        common_per_rare: float | None = 1.0,
+        min_scale: float = 1.0,
         seed: int = 0,
     ) -> None:
         self.n_members = n_members
@@ -94,11 +121,14 @@ class MLPEnsemble:
         self.max_iter = max_iter
         self.patience = patience
         self.min_improvement = min_improvement
+        self.tol = tol
         self.max_tries = max_tries
         self.fail_loss = fail_loss
         self.batch_rows = batch_rows
         self.warm_start = warm_start
         self.warm_iter = warm_iter
+        self.common_per_rare = common_per_rare
+        self.min_scale = min_scale
         self.seed = seed
 
     def fit(self, X: FloatArray, y: NDArray[np.int_]) -> MLPEnsemble:
@@ -118,7 +148,7 @@ class MLPEnsemble:
         ):
             return self
         self.n_features_ = X.shape[1]
-        self.low_, self.scale_ = _range(X)
+        self.low_, self.scale_ = _range(X, self.min_scale)
         with single_thread():
             Xt = self._tensor(X)
             yt = torch.as_tensor(np.asarray(y), dtype=torch.float32)
@@ -139,8 +169,11 @@ class MLPEnsemble:
         if todo:
             log.warning(
                 "MLP ensemble: member(s) %s failed to train in %d tries (final loss %s); %s",
-                todo, self.max_tries, np.round(losses[todo], 3).tolist(),
-                f"dropped, {len(keep)} of {self.n_members} members remain" if keep
+                todo,
+                self.max_tries,
+                np.round(losses[todo], 3).tolist(),
+                f"dropped, {len(keep)} of {self.n_members} members remain"
+                if keep
                 else "all failed: keeping the one with the lowest loss",
             )
         keep = keep or [int(np.argmin(losses))]
@@ -158,7 +191,7 @@ class MLPEnsemble:
         W' = diag(r) W and b' = b + c W): the first fit may have seen a handful of rows,
         whose range would leave later inputs far outside [0, 1].
         """
-        low, scale = _range(X)
+        low, scale = _range(X, self.min_scale)
         ratio = torch.as_tensor(scale / self.scale_, dtype=torch.float32)
         shift = torch.as_tensor((low - self.low_) / self.scale_, dtype=torch.float32)
         with single_thread():
@@ -168,8 +201,9 @@ class MLPEnsemble:
             self.low_, self.scale_ = low, scale
             Xt = self._tensor(X)
             yt = torch.as_tensor(np.asarray(y), dtype=torch.float32)
-            params, steps = self._train(start, Xt, yt, self.warm_iter)
-            losses, failed = self._assess(params, Xt, yt)
+            Xs, ys = self._rows([self.seed + i for i in range(weight.shape[0])], Xt, yt)
+            params, steps = self._train(start, Xs, ys, self.warm_iter)
+            losses, failed = self._assess(params, Xs, ys)
         if failed.any():
             self.low_, self.scale_ = old
             return False
@@ -183,17 +217,51 @@ class MLPEnsemble:
         self, todo: list[int], attempt: int, X: torch.Tensor, y: torch.Tensor
     ) -> tuple[Params, NDArray[np.float64], NDArray[np.bool_]]:
         """Train fresh weights for members ``todo``, batch by batch; their losses and failures."""
-        size = max(1, self.batch_rows // X.shape[0])
+        seeds = [self.seed + i + attempt * self.n_members for i in todo]
+        Xs, ys = self._rows(seeds, X, y)
+        size = max(1, self.batch_rows // Xs.shape[1])
         params: list[Params] = []
         steps = 0
         for start in range(0, len(todo), size):
-            seeds = [self.seed + i + attempt * self.n_members for i in todo[start : start + size]]
-            batch, n_steps = self._train(self._init(seeds), X, y, self.max_iter)
+            part = slice(start, start + size)
+            batch, n_steps = self._train(self._init(seeds[part]), Xs[part], ys[part], self.max_iter)
             params.append(batch)
             steps = max(steps, n_steps)
         self.n_iter_ += steps
         stacked = [torch.cat(group) for group in zip(*params, strict=True)]
-        return stacked, *self._assess(stacked, X, y)
+        return stacked, *self._assess(stacked, Xs, ys)
+
+    def _rows(
+        self, seeds: Sequence[int], X: torch.Tensor, y: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Each member's training rows, stacked: (k, r, d) inputs and (k, r) labels.
+
+        With ``common_per_rare`` = r, a member trains on every example of the rarer
+        class and on r times as many of the commoner class (all of them if there are
+        fewer), drawn without replacement with the member's seed; r = 1 balances the
+        classes, as the authors' code does. Members thus see different subsets, which
+        makes them disagree away from the rare class's examples: the ensemble stays
+        uncertain where few labels constrain it, instead of agreeing on the common
+        class. With None, every member trains on every row.
+        """
+        n_rare = int(min(y.sum(), y.shape[0] - y.sum()))
+        if self.common_per_rare is None or n_rare == 0:
+            return X.repeat(len(seeds), 1, 1), y.repeat(len(seeds), 1)
+        labels = y.numpy() > 0.5
+        rare = labels if labels.sum() <= (~labels).sum() else ~labels
+        rare_idx, common_idx = np.flatnonzero(rare), np.flatnonzero(~rare)
+        n_common = min(common_idx.size, math.ceil(self.common_per_rare * n_rare))
+        picks = [
+            np.concatenate(
+                [
+                    rare_idx,
+                    np.sort(np.random.default_rng(s).choice(common_idx, n_common, replace=False)),
+                ]
+            )
+            for s in seeds
+        ]
+        index = torch.as_tensor(np.stack(picks))
+        return X[index], y[index]
 
     def member_proba(self, X: FloatArray) -> FloatArray:
         X = np.asarray(X, dtype=np.float64)
@@ -235,41 +303,53 @@ class MLPEnsemble:
 
     @staticmethod
     def _forward(params: Params, X: torch.Tensor) -> torch.Tensor:
-        """Logits, shape (k, n): one baddbmm per layer over all k members at once."""
-        h = X.expand(params[0].shape[0], *X.shape)
+        """Logits (k, r) of members' rows X (k, r, d): one baddbmm per layer for all k."""
+        h = X
         for layer in range(0, len(params) - 2, 2):
             h = torch.relu(torch.baddbmm(params[layer + 1], h, params[layer]))
         return torch.baddbmm(params[-1], h, params[-2]).squeeze(-1)
 
     def _member_losses(self, params: Params, X: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        logits = self._forward(params, X)
-        target = y.expand_as(logits)
-        bce = torch.nn.functional.binary_cross_entropy_with_logits(
-            logits, target, reduction="none"
+        """Each member's mean binary cross-entropy on its own rows (X: (k, r, d), y: (k, r))."""
+        return self._row_losses(params, X, y).mean(dim=1)
+
+    def _row_losses(self, params: Params, X: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """Binary cross-entropy of each member on each of its rows, shape (k, r)."""
+        return torch.nn.functional.binary_cross_entropy_with_logits(
+            self._forward(params, X), y, reduction="none"
         )
-        return bce.mean(dim=1)
 
     def _train(
         self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
     ) -> tuple[Params, int]:
-        """Full-batch Adam until ``max_iter`` steps or until every member stops improving."""
+        """Full-batch Adam until ``max_iter`` steps, until every member's loss on every
+        one of its rows is below ``tol``, or until none has improved by
+        ``min_improvement`` for ``patience`` steps.
+
+        The stopping rule looks at the losses every ``_CHECK_EVERY`` steps only: checking
+        every step cost as much as the step itself on PickPlace1D's small training sets.
+        """
         for p in params:
             p.requires_grad_(True)
         opt = torch.optim.Adam(params, lr=self.learning_rate)
-        best = torch.full((params[0].shape[0],), float("inf"))
-        stale = torch.zeros(params[0].shape[0], dtype=torch.long)
-        for step in range(max_iter):
+        best = np.full(params[0].shape[0], np.inf)
+        improved_at = np.zeros(params[0].shape[0], dtype=np.int64)
+        for step in range(1, max_iter + 1):
             opt.zero_grad(set_to_none=True)
             losses = self._member_losses(params, X, y)
             losses.sum().backward()
             opt.step()
-            with torch.no_grad():
-                improved = losses < best - self.min_improvement
-                best = torch.where(improved, losses, best)
-                stale = torch.where(improved, 0, stale + 1)
-            if step % 100 == 99 and int(stale.min()) >= self.patience:
-                break
-        return [p.detach() for p in params], step + 1
+            if step % _CHECK_EVERY == 0:
+                current = losses.detach().numpy()
+                improved = current < best - self.min_improvement
+                best = np.where(improved, current, best)
+                improved_at = np.where(improved, step, improved_at)
+                if (step - improved_at).min() >= self.patience:
+                    break
+                with torch.no_grad():
+                    if float(self._row_losses(params, X, y).max()) < self.tol:
+                        break
+        return [p.detach() for p in params], step
 
     def _assess(
         self, params: Params, X: torch.Tensor, y: torch.Tensor
@@ -280,16 +360,16 @@ class MLPEnsemble:
             losses = np.nan_to_num(losses, nan=np.inf)
             predicted = (self._forward(params, X) > 0).numpy()
         one_class = predicted.all(axis=1) | (~predicted).all(axis=1)
-        two_classes = bool(y.min() != y.max())
+        two_classes = (y.amin(dim=1) != y.amax(dim=1)).numpy()
         failed = (losses > self.fail_loss) | (one_class & two_classes)
         return losses, failed
 
 
-def _range(X: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Min-max normalisation of the columns: (low, span), a zero span replaced by 1."""
+def _range(X: FloatArray, min_scale: float) -> tuple[FloatArray, FloatArray]:
+    """Min-max normalisation of the columns: (low, span), a span below ``min_scale``
+    raised to it, so that a column varying little is shifted but not stretched."""
     low = X.min(axis=0)
-    span = X.max(axis=0) - low
-    return low, np.where(span > 0, span, 1.0)
+    return low, np.maximum(X.max(axis=0) - low, min_scale)
 
 
 def single_mlp(**hyperparameters: Any) -> MLPEnsemble:
