@@ -30,6 +30,8 @@ APPROACHES: dict[str, tuple[str, str]] = {
     "ask-randomly": ("lookahead", "random"),
     "no-explore": ("none", "none"),
 }
+#: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
+PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
 EXPLORERS = ("lookahead", "glib", "random", "none")
 QUERY_POLICIES = ("entropy", "all", "none", "random")
 EXPERTS = ("oracle", "human")

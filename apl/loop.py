@@ -22,9 +22,11 @@ files, but for the ``wall_s`` field.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,6 +52,8 @@ from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
 from apl.snapshots import save_snapshot
 from apl.structs import GroundAtom, State
+
+log = logging.getLogger(__name__)
 
 
 class RunError(ValueError):
@@ -291,6 +295,12 @@ class Run:
             "execution_failures": summary.execution_failures,
             "wall_s": round(time.perf_counter() - start, 3),
         }
+        for outcome in summary.outcomes:
+            if outcome.failure:
+                log.info(
+                    "episode %d, test task %d: %s failure: %s",
+                    self.progress.episode, outcome.index, outcome.failure, outcome.reason,
+                )  # fmt: skip
         path = self.dir / "metrics.jsonl"
         # only the lines the progress counts: a process killed between writing a line and
         # its checkpoint leaves one more, which the next attempt must not keep
@@ -341,6 +351,34 @@ class Run:
             "tasks": last.get("tasks"),
             "done": self.progress.done,
         }
+
+
+@contextmanager
+def run_log(run_dir: Path) -> Iterator[None]:
+    """While the block runs, apl's log messages go to ``RUN/log.txt`` from INFO up (each
+    evaluation's failed tasks with their reasons, dropped ensemble members, samplers that
+    could not be learned) and to stderr from WARNING up.
+
+    The log is appended to, so a resumed run's log follows the stopped one's; it is a
+    record for people, not state: nothing reads it back, and it is not written atomically.
+    """
+    run_dir.mkdir(parents=True, exist_ok=True)
+    to_file = logging.FileHandler(run_dir / "log.txt", encoding="utf-8")
+    to_file.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    to_stderr = logging.StreamHandler()
+    to_stderr.setLevel(logging.WARNING)
+    logger = logging.getLogger("apl")
+    level = logger.level
+    logger.setLevel(logging.INFO)
+    logger.addHandler(to_file)
+    logger.addHandler(to_stderr)
+    try:
+        yield
+    finally:
+        logger.removeHandler(to_file)
+        logger.removeHandler(to_stderr)
+        logger.setLevel(level)
+        to_file.close()
 
 
 def read_config(run_dir: Path) -> LearnConfig:

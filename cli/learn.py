@@ -9,7 +9,6 @@ from typing import Any
 import typer
 
 from apl.config import LearnConfig
-from apl.loop import Run, build, read_config
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
@@ -52,6 +51,8 @@ def learn(
     plugins: list[Path] = PluginsOption,
 ) -> None:
     """Learn predicates, operators and samplers by exploring and asking the expert."""
+    from apl.loop import Run, build, read_config, run_log  # torch: seconds to import
+
     given: dict[str, Any] = {
         k: v
         for k, v in {
@@ -89,25 +90,25 @@ def learn(
         base = LearnConfig.from_toml(config).to_json() if config is not None else {}
         cfg = LearnConfig.from_mapping({**base, **given})
         run_dir = out or Path("runs") / f"{cfg.domain}-{cfg.approach}-s{cfg.seed}"
-    reg = registry(plugins)
-    parts = build(cfg, reg, run_dir)
-    run = Run(cfg, run_dir, parts)
-    if resume is not None and (run_dir / "checkpoint.json").exists():
-        run.resume()
-    else:  # a run stopped before its first checkpoint starts again from its config.json
-        run.start()
-    with progress(f"learning {cfg.domain}", cfg.transitions, as_json) as bar:
-        bar.update(run.progress.transitions)
+    parts = build(cfg, registry(plugins), run_dir)  # refuses bad plugins before any write
+    with run_log(run_dir):
+        run = Run(cfg, run_dir, parts)
+        if resume is not None and (run_dir / "checkpoint.json").exists():
+            run.resume()
+        else:  # a run stopped before its first checkpoint starts again from its config.json
+            run.start()
+        with progress(f"learning {cfg.domain}", cfg.transitions, as_json) as bar:
+            bar.update(run.progress.transitions)
 
-        def tick(summary: dict[str, Any]) -> None:
-            bar.label = (
-                f"{cfg.domain} {cfg.approach}: queries {summary['query_cost']}, "
-                f"solved {summary['solved']}/{summary['tasks']}"
-            )
-            bar.update(summary["transitions"] - bar.pos)
+            def tick(summary: dict[str, Any]) -> None:
+                bar.label = (
+                    f"{cfg.domain} {cfg.approach}: queries {summary['query_cost']}, "
+                    f"solved {summary['solved']}/{summary['tasks']}"
+                )
+                bar.update(summary["transitions"] - bar.pos)
 
-        run.explore(on_progress=tick)
-    parts.domain.close()
+            run.explore(on_progress=tick)
+        parts.domain.close()
     summary = run.summary()
     if as_json:
         typer.echo(json.dumps(summary))

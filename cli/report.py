@@ -6,8 +6,6 @@ from pathlib import Path
 
 import typer
 
-from apl.report import write_report
-
 from .app import app
 
 
@@ -17,6 +15,8 @@ def report(
     out: Path = typer.Option(Path("report"), help="Folder for the figures, CSVs and summary.md."),
 ) -> None:
     """Write main results, query table, failures, ablation, noise and Covers figures."""
+    from apl.report import write_report  # matplotlib and scipy: seconds to import
+
     written = write_report(paths, out)
     for path in written.files:
         typer.echo(f"  {path}", err=True)

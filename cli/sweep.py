@@ -8,26 +8,17 @@ import sys
 import time
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import dask
 import typer
-from distributed import Client, LocalCluster
 
-from apl.config import LearnConfig
-from apl.sweep import (
-    PAPER_APPROACHES,
-    Status,
-    check_plugins,
-    expand,
-    parse_list,
-    parse_seeds,
-    run_sweep,
-    write_summary,
-)
+from apl.config import PAPER_APPROACHES, LearnConfig
 
 from .app import app
 from .common import PluginsOption, registry
+
+if TYPE_CHECKING:
+    from apl.sweep import Status
 
 
 @app.command()
@@ -62,6 +53,13 @@ def sweep(
     plugins: list[Path] = PluginsOption,
 ) -> None:
     """Run every (domain, approach, seed) cell; re-running skips done runs, resumes stopped."""
+    # imported here, not at the top: Dask and torch take seconds to import, which every
+    # other apl command (and --help) would pay for
+    import dask
+    from distributed import Client, LocalCluster
+
+    from apl.sweep import check_plugins, expand, parse_list, parse_seeds, run_sweep, write_summary
+
     given = {
         k: v
         for k, v in {

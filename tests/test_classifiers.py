@@ -191,6 +191,25 @@ def test_batched_ensemble_equals_a_loop_over_members() -> None:
     )
 
 
+def test_members_train_on_their_own_class_balanced_subsets() -> None:
+    X, y = _data(n=200)
+    y = (X[:, 0] > 0.9).astype(int)  # about 20 positives: the rare class
+    Xt, yt = torch.as_tensor(X, dtype=torch.float32), torch.as_tensor(y, dtype=torch.float32)
+    ensemble = MLPEnsemble(n_members=3, common_per_rare=2.0)
+    Xs, ys = ensemble._rows([0, 1, 2], Xt, yt)
+    n_rare = int(y.sum())
+    assert Xs.shape == (3, 3 * n_rare, 4)
+    assert (ys.sum(dim=1) == n_rare).all()  # every rare example, in every member
+    rows = [{tuple(r) for r in member.tolist()} for member in Xs]
+    assert len(rows[0]) == 3 * n_rare and rows[0] != rows[1] != rows[2]  # distinct draws
+    again, _ = ensemble._rows([0, 1, 2], Xt, yt)
+    assert torch.equal(again, Xs)  # drawn from the members' seeds only
+    every_row, _ = MLPEnsemble(common_per_rare=None)._rows([0, 1], Xt, yt)
+    assert every_row.shape == (2, 200, 4)
+    with pytest.raises(ValueError, match="common_per_rare must be > 0"):
+        MLPEnsemble(common_per_rare=0.0).fit(X, y)
+
+
 def test_numpy_inference_equals_the_torch_forward_pass() -> None:
     X, y = _data()
     clf = MLPEnsemble(n_members=3, max_iter=200, seed=1).fit(X, y)

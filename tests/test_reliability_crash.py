@@ -56,8 +56,8 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as data:
                 out[name] = {k: data[k] for k in data.files}
-        elif name != "metrics.jsonl":  # compared without wall_s
-            out[name] = path.read_bytes()
+        elif name not in ("metrics.jsonl", "log.txt"):  # metrics: compared without wall_s
+            out[name] = path.read_bytes()  # the log: timestamps, and a killed run's lines
     return out
 
 

@@ -123,3 +123,7 @@ def test_a_learning_run_goes_on_through_every_kind_of_planner_fault(tmp_path: Pa
     modes = {record.name.split("-")[1] for record in records.iterdir()}
     assert modes == set(REASONS)
     assert _assert_no_planner_left(records) >= 15
+    log = (tmp_path / "run" / "log.txt").read_text()  # each failure, with its reason
+    assert log.count("planning failure") == 15
+    for parts in REASONS.values():
+        assert all(part in log for part in parts), parts

@@ -15,6 +15,8 @@ that runs past it (apl/timelimit.py), so the run stops instead of hanging.
 from __future__ import annotations
 
 import json
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -29,6 +31,7 @@ from reliability_support import (
 
 from apl import checkpoint as ckpt
 from apl.domains.pickplace1d import PickPlace1D
+from apl.timelimit import TimeLimitExceeded, time_limit
 
 PLUGIN = '''\
 import time
@@ -113,3 +116,32 @@ def test_a_misbehaving_plugin_stops_the_run_resumably(
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads(resumed.stdout)["done"] is True
     assert metrics(run_dir) == metrics(good_run)
+
+
+def test_the_time_limit_also_stops_a_block_in_another_thread() -> None:
+    """A sweep's runs train in Dask worker threads, where no signal can reach them."""
+    outcome: dict[str, BaseException | None] = {}
+
+    def spin(limit: float, seconds: float) -> None:
+        try:
+            with time_limit(limit):
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    pass
+            time.sleep(0.3)  # a limit that expired with its block must not fire here
+            outcome[f"{limit}/{seconds}"] = None
+        except BaseException as err:  # what the thread saw is the result
+            outcome[f"{limit}/{seconds}"] = err
+
+    for limit, seconds in ((0.2, 30.0), (1.0, 0.1)):
+        worker = threading.Thread(target=spin, args=(limit, seconds))
+        start = time.monotonic()
+        worker.start()
+        worker.join(timeout=10)
+        assert not worker.is_alive()
+        if seconds > limit:
+            assert time.monotonic() - start < 5
+    stopped = outcome["0.2/30.0"]
+    assert isinstance(stopped, TimeLimitExceeded)
+    assert str(stopped) == "did not finish within 0.2 s"
+    assert outcome["1.0/0.1"] is None

@@ -10,13 +10,16 @@ fresh weights (see :meth:`MLPEnsemble.fit`).
 Two choices of the authors' code, where the paper is silent, decide how fast the active
 loop learns, and both are defaults here (measured in docs/results.md):
 
-* balancing: when one class is rarer, each member trains on all of its examples and an
-  equal number of the other class, drawn with the member's own seed. Members then see
-  different data and disagree wherever the rare class's examples leave room, so entropy
-  stays high along the unexplored parts of a thin positive region (PickPlace1D's
-  ``Covers`` band), and the query policy asks there. Trained on all rows, the members
-  agreed, confidently, on "false" along most of that band, and a run after 42
-  transitions solved 2 of 50 tasks.
+* balancing: when one class is rarer, each member trains on all of its examples and on
+  up to ``common_per_rare`` (3) times as many of the other class, drawn with the
+  member's own seed. Members then see different data and disagree wherever the rare
+  class's examples leave room, so entropy stays high along the unexplored parts of a
+  thin positive region (PickPlace1D's ``Covers`` band), and the query policy asks
+  there. Trained on all rows, the members agreed, confidently, on "false" along most
+  of that band, and a run after 42 transitions solved 2 of 50 tasks. The authors'
+  code balances 1:1; on PickPlace1D (seed 0, 100 transitions) 1:1 solved 47/50 after
+  413 queries and 1:3 46/50 after 189, since each member then sees enough of the
+  common class to be sure of it.
 * a column is shifted by its minimum and divided by its range only where the range
   exceeds ``min_scale`` (1): small-range columns (widths, flags) are not stretched to
   [0, 1], so the random first layer does not weigh them like poses.
@@ -111,7 +114,7 @@ class MLPEnsemble:
         batch_rows: int = 10_000,
         warm_start: bool = False,
         warm_iter: int = 1000,
-        common_per_rare: float | None = 1.0,
+        common_per_rare: float | None = 3.0,
         min_scale: float = 1.0,
         seed: int = 0,
     ) -> None:
@@ -139,6 +142,8 @@ class MLPEnsemble:
         """
         if min(self.n_members, self.max_tries, self.max_iter, self.warm_iter) < 1:
             raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
+        if self.common_per_rare is not None and not self.common_per_rare > 0:
+            raise ValueError(f"common_per_rare must be > 0 or None, got {self.common_per_rare}")
         X = np.asarray(X, dtype=np.float64)
         if (
             self.warm_start
