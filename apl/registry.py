@@ -31,6 +31,9 @@ from typing import Any, TypeVar
 
 GROUPS = ("planners", "classifiers", "domains", "explorers", "query_policies")
 _MARK = "__apl_plugin__"
+#: what a plugin name may be: names end up in run directories' config.json and, for
+#: domains, in folder names, so no separators, no "..", no spaces or shell syntax
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 BUILTINS: dict[str, dict[str, str]] = {
     "planners": {
@@ -111,6 +114,12 @@ class Registry:
         return reg
 
     def _add(self, group: str, name: str, ref: str | Any, source: str) -> None:
+        if not _NAME.match(name) or ".." in name:
+            self.broken.setdefault("?", {})[source] = (
+                f"invalid {group[:-1]} name {name!r}, not registered; use letters, digits, "
+                "'_', '-' and '.', starting with a letter or digit"
+            )
+            return
         self.entries.setdefault(group, {})[name] = ref
         self.sources.setdefault(group, {})[name] = source
 
@@ -132,7 +141,7 @@ class Registry:
                 sys.modules[mod_name] = module
                 spec.loader.exec_module(module)
             except Exception as err:  # a broken plugin file is reported, not hidden
-                self.broken.setdefault("?", {})[str(path)] = f"{type(err).__name__}: {err}"
+                self.broken.setdefault("?", {})[f"file {path}"] = f"{type(err).__name__}: {err}"
                 continue
             for obj in vars(module).values():
                 mark = getattr(obj, _MARK, None)

@@ -7,8 +7,8 @@ The data are PickPlace1D ``Covers`` atoms of demonstration states with the exper
 member seeds, hence the same weights): "loop" one after another (ten
 ``MLPEnsemble(n_members=1)``); "batch10" all ten in one batch (one baddbmm per layer);
 "default" as ``MLPEnsemble`` does by default, in batches of about 10,000 rows x members
-(``batch_rows``). All run a fixed number of Adam steps with early stopping and retries
-turned off, so they do the same arithmetic.
+(``batch_rows``). All run a fixed number of Adam steps on all n rows, with early stopping,
+retries and class balancing turned off, so they do the same arithmetic.
 
 Times are the best of ``--repeats`` runs, as wall-clock seconds and as the process's CPU
 seconds: on a shared machine the wall clock also counts time spent waiting for a core, CPU
@@ -72,6 +72,8 @@ def measure(n: int, mode: str, iterations: int, repeats: int) -> dict[str, float
         "patience": iterations + 1,
         "max_tries": 1,
         "fail_loss": float("inf"),
+        "tol": 0.0,
+        "common_per_rare": None,  # every member trains on all n rows, as the sizes say
     }
     # warm up: torch loads kernels and allocator pools on first use; keep that out of "+MiB"
     MLPEnsemble(n_members=MEMBERS, **{**options, "max_iter": 2}).fit(X[:2], np.array([0, 1]))

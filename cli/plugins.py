@@ -22,5 +22,5 @@ def list_plugins(plugins: list[Path] = PluginsOption) -> None:
         for name in reg.names(group):
             status = "" if report[name] == "ok" else f"  BROKEN: {report[name]}"
             typer.echo(f"  {name:<16}{reg.sources[group][name]}{status}")
-    for path, err in reg.broken.get("?", {}).items():
-        typer.echo(f"broken plugin file {path}: {err}")
+    for source, err in reg.broken.get("?", {}).items():
+        typer.echo(f"broken plugin {source}: {err}")

@@ -104,6 +104,26 @@ def test_plugins_load_from_the_folders_the_user_names(tmp_path: Path, how: str) 
     assert "plugins_evil.py" not in {p.name for p in markers.iterdir()}
 
 
+def test_a_plugin_name_that_could_leave_a_folder_is_not_registered(tmp_path: Path) -> None:
+    """Plugin names reach config files and (domains) run folder names."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "sneaky.py").write_text(
+        "from apl.registry import plugin\n"
+        "from apl.domains.pickplace1d import PickPlace1D\n"
+        "@plugin('domains', '../../outside')\n"
+        "class Outside(PickPlace1D): pass\n"
+        "@plugin('domains', 'fine_name')\n"
+        "class Fine(PickPlace1D): pass\n"
+    )
+    result = apl_here("plugins", "--plugins", folder)
+    assert result.returncode == 0, result.stderr
+    assert "fine_name" in result.stdout
+    assert "invalid domain name '../../outside', not registered" in result.stdout
+    refused = apl_here("learn", "--plugins", folder, "--domain", "../../outside")
+    assert refused.returncode == 2 and not (tmp_path.parent / "outside").exists()
+
+
 # --- pickles in run directories -----------------------------------------------------------
 
 
