@@ -368,8 +368,9 @@ def run_log(run_dir: Path) -> Iterator[None]:
     to_stderr = logging.StreamHandler()
     to_stderr.setLevel(logging.WARNING)
     logger = logging.getLogger("apl")
-    level = logger.level
+    level, propagate = logger.level, logger.propagate
     logger.setLevel(logging.INFO)
+    logger.propagate = False  # a host's handlers (a Dask worker's) would echo every line
     logger.addHandler(to_file)
     logger.addHandler(to_stderr)
     try:
@@ -378,6 +379,7 @@ def run_log(run_dir: Path) -> Iterator[None]:
         logger.removeHandler(to_file)
         logger.removeHandler(to_stderr)
         logger.setLevel(level)
+        logger.propagate = propagate
         to_file.close()
 
 

@@ -54,24 +54,22 @@ def test_members_that_do_not_converge_are_dropped_and_the_others_kept(
     np.testing.assert_allclose(ensemble.member_proba(X), expected, atol=1e-5)
 
 
-def test_a_run_in_which_no_member_ever_converges_goes_on_to_its_end(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
-) -> None:
+def test_a_run_in_which_no_member_ever_converges_goes_on_to_its_end(tmp_path: Path) -> None:
     """A loss below zero is impossible: every member of every fit fails its two tries."""
     options = (
         "\n[classifier_options]\nmax_iter = 50\nn_members = 2\nmax_tries = 2\nfail_loss = -1.0\n"
     )
     toml = fast_toml(tmp_path, ensemble=False)
     toml.write_text(toml.read_text() + options)
-    with caplog.at_level(logging.WARNING):
-        result = apl_here("learn", *FAST_ARGS, "--config", toml, "--out", tmp_path / "run")
+    result = apl_here("learn", *FAST_ARGS, "--config", toml, "--out", tmp_path / "run")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["done"] is True
     assert len(metrics(tmp_path / "run")) == 5
-    warned = [
-        r.getMessage() for r in caplog.records if "failed to train in 2 tries" in r.getMessage()
-    ]
-    assert warned and all("all failed: keeping the one with the lowest loss" in w for w in warned)
+    for where in (result.stderr, (tmp_path / "run" / "log.txt").read_text()):
+        warned = [line for line in where.splitlines() if "failed to train in 2 tries" in line]
+        assert warned and all(
+            "all failed: keeping the one with the lowest loss" in w for w in warned
+        )
 
 
 def _poisoned(partition: Partition) -> Partition:
