@@ -33,6 +33,8 @@ APPROACHES: dict[str, tuple[str, str]] = {
 #: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
 EXPLORERS = ("lookahead", "glib", "random", "none")
+#: Adam steps per sampler fit (3,000, not the authors' 1,000: apl/learning/sampler_learning.py)
+SAMPLER_ITERATIONS = 3000
 QUERY_POLICIES = ("entropy", "all", "none", "random")
 EXPERTS = ("oracle", "human")
 _FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -73,7 +75,7 @@ class LearnConfig:
     glib_goals: int = 10
     glib_timeout: float = 1.0
     min_operator_data: int = 10
-    sampler_iterations: int = 1000
+    sampler_iterations: int = SAMPLER_ITERATIONS
     expert: str = "oracle"
     label_noise: float = 0.0
     transition_noise: float = 0.0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
+from apl.config import SAMPLER_ITERATIONS
 from apl.domain import Domain
 from apl.explore.explorers import Models
 from apl.learning.cache import FitCache
@@ -54,7 +55,7 @@ class Learner:
         *,
         seed: int,
         min_operator_data: int = 10,
-        sampler_iterations: int = 1000,
+        sampler_iterations: int = SAMPLER_ITERATIONS,
     ) -> None:
         self.world = world
         self.classifier = classifier

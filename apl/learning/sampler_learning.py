@@ -4,13 +4,17 @@ Each learned operator's sampler is an MLP (two hidden layers of 32, ReLU) from t
 concatenated features of the operator's arguments, in parameter order, to the mean and
 log-variance of a diagonal Gaussian over the controller's continuous parameters. It is
 fitted by Gaussian negative log-likelihood on the partition's transitions, full batch,
-with Adam for 1,000 iterations (the paper: as Chitnis et al. 2021, without their
-discriminator and rejection sampling).
+with Adam (the paper: as Chitnis et al. 2021, without their discriminator and rejection
+sampling) for ``SAMPLER_ITERATIONS`` = 3,000 iterations. The authors' code stops at
+1,000, where some initialisations had not yet found the mean: on one PickPlace1D run,
+after 192 transitions, the place sampler fitted with the run's seed covered the target in
+5% of draws (tasks solved fell from 44 to 12 of 50 between two episodes), and over 12
+seeds its worst fit covered it in 5% at 1,000 iterations, 15% at 2,000 and 62% at 3,000.
 
-Inputs and targets are standardised with the training data's mean and spread, so one
-learning rate fits every controller's units; samples are mapped back and clipped to the
-controller's bounds. Everything a sampler needs is in its ``state_dict`` (tensors only),
-so it is saved with ``torch.save`` and loaded with ``torch.load(weights_only=True)``.
+Inputs and targets are shifted and scaled per column (see :func:`_spread`); samples are
+mapped back and clipped to the controller's bounds. Everything a sampler needs is in its
+``state_dict`` (tensors only), so it is saved with ``torch.save`` and loaded with
+``torch.load(weights_only=True)``.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from apl.config import SAMPLER_ITERATIONS
 from apl.learning.cache import FitCache, digest
 from apl.learning.dataset import derived_seed
 from apl.learning.operator_learning import Partition
@@ -128,7 +133,7 @@ def fit_sampler(
     Y: np.ndarray,
     controller: Controller,
     seed: int,
-    n_iter: int = 1000,
+    n_iter: int = SAMPLER_ITERATIONS,
     hidden: Sequence[int] = (32, 32),
     learning_rate: float = 1e-3,
 ) -> GaussianSampler:
@@ -156,7 +161,7 @@ def fit_sampler(
 def learn_samplers(
     partitions: Sequence[Partition],
     seed: int,
-    n_iter: int = 1000,
+    n_iter: int = SAMPLER_ITERATIONS,
     cache: FitCache[GaussianSampler] | None = None,
 ) -> list[Operator]:
     """Each partition's operator with a sampler fitted to its transitions.
