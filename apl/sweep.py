@@ -43,8 +43,6 @@ from apl.loop import Run, build, run_log
 from apl.registry import Registry
 
 TOPIC = "apl-sweep"
-#: the paper's seven approaches, the default grid ("no-explore" is apl's own baseline)
-
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -201,32 +199,21 @@ def _run(
         return "skipped"
     notify({"episode": 0, "transitions": 0})  # running from now: building and training
     with run_log(path):
-        return _build_and_run(config, path, plugin_dirs, notify, resume=done is not None)
-
-
-def _build_and_run(
-    config: LearnConfig,
-    path: Path,
-    plugin_dirs: Sequence[str],
-    notify: Callable[[dict[str, Any]], None],
-    *,
-    resume: bool,
-) -> str:
-    parts = build(config, Registry.discover(plugin_dirs), path)
-    try:
-        run = Run(config, path, parts)
-        if not resume:
-            # an attempt killed before its first checkpoint may have left line 0 behind
-            (path / "metrics.jsonl").unlink(missing_ok=True)
-            run.start()
-            action = "started"
-        else:
-            run.resume()
-            action = "resumed"
-        notify(run.summary())
-        run.explore(on_progress=notify)
-    finally:
-        parts.domain.close()
+        parts = build(config, Registry.discover(plugin_dirs), path)
+        try:
+            run = Run(config, path, parts)
+            if done is None:
+                # an attempt killed before its first checkpoint may have left line 0 behind
+                (path / "metrics.jsonl").unlink(missing_ok=True)
+                run.start()
+                action = "started"
+            else:
+                run.resume()
+                action = "resumed"
+            notify(run.summary())
+            run.explore(on_progress=notify)
+        finally:
+            parts.domain.close()
     return action
 
 

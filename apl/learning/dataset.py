@@ -52,6 +52,19 @@ def features(state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArr
     return np.stack([state.vec(objs) for objs in groundings])
 
 
+def column_scaling(X: FloatArray, min_scale: float = 1.0) -> tuple[FloatArray, FloatArray]:
+    """Per-column shift and scale of ``X``: the minimum, and the range raised to at least
+    ``min_scale`` (1 for a constant column when ``min_scale`` is 0).
+
+    With ``min_scale`` = 1 (the authors' choice, used by the ensemble and the samplers), a
+    column spanning less than 1 (a width, a flag, a grasp offset) is shifted but not
+    stretched to [0, 1], so its small variations are not weighed like a pose's.
+    """
+    low = X.min(axis=0)
+    scale = np.maximum(X.max(axis=0) - low, min_scale)
+    return low, np.where(scale > 0, scale, 1.0)
+
+
 @dataclass
 class AtomDataset:
     """The growing set of labelled atoms, kept in the order they arrived."""

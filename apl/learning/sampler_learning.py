@@ -28,7 +28,7 @@ import torch
 
 from apl.config import SAMPLER_ITERATIONS
 from apl.learning.cache import FitCache, digest
-from apl.learning.dataset import derived_seed
+from apl.learning.dataset import column_scaling, derived_seed
 from apl.learning.operator_learning import Partition
 from apl.learning.threads import single_thread
 from apl.operators import Operator
@@ -51,19 +51,15 @@ def _network(n_in: int, hidden: Sequence[int], n_out: int) -> torch.nn.Sequentia
 
 
 def _spread(values: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    """Shift and scale per column: the minimum, and the range raised to at least 1.
+    """:func:`~apl.learning.dataset.column_scaling` as float32 tensors.
 
-    A column spanning less than 1 is shifted but not stretched (the authors' choice).
     Standardising instead stretches small-range columns, and with them their noise: on
     PickPlace1D, where the hand must land within 0.003 of a target's centre, samples
     from standardised fits covered the target in 56% of draws against 83% here (3,000
     iterations, expert-labelled demonstrations).
     """
-    low = values.min(axis=0)
-    return (
-        torch.as_tensor(low, dtype=torch.float32),
-        torch.as_tensor(np.maximum(values.max(axis=0) - low, 1.0), dtype=torch.float32),
-    )
+    low, scale = column_scaling(values)
+    return torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(scale, dtype=torch.float32)
 
 
 class GaussianSampler:

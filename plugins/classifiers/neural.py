@@ -53,6 +53,7 @@ import torch
 from numpy.typing import NDArray
 
 from apl.learning.classifier import FloatArray
+from apl.learning.dataset import column_scaling
 from apl.learning.threads import single_thread
 
 log = logging.getLogger(__name__)
@@ -153,7 +154,7 @@ class MLPEnsemble:
         ):
             return self
         self.n_features_ = X.shape[1]
-        self.low_, self.scale_ = _range(X, self.min_scale)
+        self.low_, self.scale_ = column_scaling(X, self.min_scale)
         with single_thread():
             Xt = self._tensor(X)
             yt = torch.as_tensor(np.asarray(y), dtype=torch.float32)
@@ -196,7 +197,7 @@ class MLPEnsemble:
         W' = diag(r) W and b' = b + c W): the first fit may have seen a handful of rows,
         whose range would leave later inputs far outside [0, 1].
         """
-        low, scale = _range(X, self.min_scale)
+        low, scale = column_scaling(X, self.min_scale)
         ratio = torch.as_tensor(scale / self.scale_, dtype=torch.float32)
         shift = torch.as_tensor((low - self.low_) / self.scale_, dtype=torch.float32)
         with single_thread():
@@ -249,13 +250,12 @@ class MLPEnsemble:
         uncertain where few labels constrain it, instead of agreeing on the common
         class. With None, every member trains on every row.
         """
-        n_rare = int(min(y.sum(), y.shape[0] - y.sum()))
-        if self.common_per_rare is None or n_rare == 0:
-            return X.repeat(len(seeds), 1, 1), y.repeat(len(seeds), 1)
         labels = y.numpy() > 0.5
         rare = labels if labels.sum() <= (~labels).sum() else ~labels
         rare_idx, common_idx = np.flatnonzero(rare), np.flatnonzero(~rare)
-        n_common = min(common_idx.size, math.ceil(self.common_per_rare * n_rare))
+        if self.common_per_rare is None or rare_idx.size == 0:
+            return X.repeat(len(seeds), 1, 1), y.repeat(len(seeds), 1)
+        n_common = min(common_idx.size, math.ceil(self.common_per_rare * rare_idx.size))
         picks = [
             np.concatenate(
                 [
@@ -331,8 +331,8 @@ class MLPEnsemble:
         one of its rows is below ``tol``, or until none has improved by
         ``min_improvement`` for ``patience`` steps.
 
-        The stopping rule looks at the losses every ``_CHECK_EVERY`` steps only: checking
-        every step cost as much as the step itself on PickPlace1D's small training sets.
+        The stopping rule looks at the losses every ``_CHECK_EVERY`` steps only: the
+        per-row test is one more forward pass, which every step would double.
         """
         for p in params:
             p.requires_grad_(True)
@@ -368,13 +368,6 @@ class MLPEnsemble:
         two_classes = (y.amin(dim=1) != y.amax(dim=1)).numpy()
         failed = (losses > self.fail_loss) | (one_class & two_classes)
         return losses, failed
-
-
-def _range(X: FloatArray, min_scale: float) -> tuple[FloatArray, FloatArray]:
-    """Min-max normalisation of the columns: (low, span), a span below ``min_scale``
-    raised to it, so that a column varying little is shifted but not stretched."""
-    low = X.min(axis=0)
-    return low, np.maximum(X.max(axis=0) - low, min_scale)
 
 
 def single_mlp(**hyperparameters: Any) -> MLPEnsemble:
