@@ -33,8 +33,10 @@ APPROACHES: dict[str, tuple[str, str]] = {
 #: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
 EXPLORERS = ("lookahead", "glib", "random", "none")
-#: Adam steps per sampler fit (3,000, not the authors' 1,000: apl/learning/sampler_learning.py)
-SAMPLER_ITERATIONS = 3000
+#: Adam steps per sampler fit (the authors' 1,000)
+SAMPLER_ITERATIONS = 1000
+#: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
+SAMPLER_RESTARTS = 8
 QUERY_POLICIES = ("entropy", "all", "none", "random")
 EXPERTS = ("oracle", "human")
 _FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -76,6 +78,7 @@ class LearnConfig:
     glib_timeout: float = 1.0
     min_operator_data: int = 10
     sampler_iterations: int = SAMPLER_ITERATIONS
+    sampler_restarts: int = SAMPLER_RESTARTS
     expert: str = "oracle"
     label_noise: float = 0.0
     transition_noise: float = 0.0
@@ -103,7 +106,7 @@ class LearnConfig:
                 raise ConfigError(f"{name} must be >= 0, got {value}")
         for name in ("eval_every", "eval_tasks", "demos", "n_abstract", "n_samples",
                      "max_trajs", "max_horizon", "glib_goals", "min_operator_data",
-                     "sampler_iterations"):  # fmt: skip
+                     "sampler_iterations", "sampler_restarts"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 < self.alpha <= math.log(2):

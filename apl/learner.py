@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from apl.config import SAMPLER_ITERATIONS
+from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS
 from apl.domain import Domain
 from apl.explore.explorers import Models
 from apl.learning.cache import FitCache
@@ -56,12 +56,14 @@ class Learner:
         seed: int,
         min_operator_data: int = 10,
         sampler_iterations: int = SAMPLER_ITERATIONS,
+        sampler_restarts: int = SAMPLER_RESTARTS,
     ) -> None:
         self.world = world
         self.classifier = classifier
         self.seed = seed
         self.min_operator_data = min_operator_data
         self.sampler_iterations = sampler_iterations
+        self.sampler_restarts = sampler_restarts
         self.dataset = AtomDataset()
         self.transitions: list[Transition] = []
         self.models: Models | None = None
@@ -86,7 +88,11 @@ class Learner:
             self.transitions, self.world.predicates, interpretation, self.min_operator_data
         )
         operators = learn_samplers(
-            partitions, self.seed, self.sampler_iterations, self.sampler_cache
+            partitions,
+            self.seed,
+            self.sampler_iterations,
+            self.sampler_cache,
+            restarts=self.sampler_restarts,
         )
         self.classifier_cache.rotate()
         self.sampler_cache.rotate()

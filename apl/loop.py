@@ -98,6 +98,7 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         seed=config.seed,
         min_operator_data=config.min_operator_data,
         sampler_iterations=config.sampler_iterations,
+        sampler_restarts=config.sampler_restarts,
     )
     expert: Expert
     if config.expert == "human":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -23,8 +24,8 @@ from apl.learning.dataset import (
     features,
     train_classifiers,
 )
-from apl.learning.operator_learning import equal_up_to_renaming, learn_operators
-from apl.learning.sampler_learning import GaussianSampler, learn_samplers
+from apl.learning.operator_learning import Segment, equal_up_to_renaming, learn_operators
+from apl.learning.sampler_learning import GaussianSampler, fit_sampler, learn_samplers
 from apl.operators import Operator
 from apl.planning.bilevel import BilevelPlanner
 from apl.registry import Registry
@@ -322,3 +323,39 @@ def test_expert_predicates_give_the_blocks_reference_operators() -> None:
     parts = learn_operators(transitions, blocks.predicates, blocks.expert_interpretation(), 1)
     assert equal_up_to_renaming([p.operator for p in parts], blocks.reference_operators())
     blocks.close()
+
+
+def _sampler_nll(sampler: GaussianSampler, segments: Sequence[Segment]) -> float:
+    """Mean Gaussian negative log-likelihood of the segments' parameters, controller units."""
+    total = 0.0
+    for seg in segments:
+        mean, std = sampler.distribution(seg.transition.state, seg.objects)
+        z = (np.asarray(seg.transition.action.params) - mean) / std
+        total += float(np.sum(0.5 * z**2 + np.log(std)))
+    return total / len(segments)
+
+
+def test_sampler_restarts_keep_the_best_fit_and_reach_the_effects(
+    domain: PickPlace1D, demos: list[Transition]
+) -> None:
+    """The best of several initialisations fits at least as well as the first alone, and
+    its actions achieve the operator's effects."""
+    interpretation = domain.expert_interpretation()
+    partitions = learn_operators(demos, domain.predicates, interpretation)
+    place = next(p for p in partitions if COVERS in {a.predicate for a in p.operator.add_effects})
+    op = place.operator
+    X = np.stack([s.transition.state.vec(s.objects) for s in place.segments])
+    Y = np.array([s.transition.action.params for s in place.segments])
+    rng = np.random.default_rng(0)
+    for seed in range(3):
+        one = fit_sampler(X, Y, op.controller, seed, n_iter=1000, restarts=1)
+        best = fit_sampler(X, Y, op.controller, seed, n_iter=1000, restarts=8)
+        assert _sampler_nll(best, place.segments) <= _sampler_nll(one, place.segments) + 1e-6
+        reached = 0
+        for seg in place.segments:
+            ground = op.with_sampler(best).ground(seg.objects)
+            state = seg.transition.state
+            action = ground.sample_action(state, rng)
+            after = abstract(domain.simulate(state, action), domain.predicates, interpretation)
+            reached += ground.add_effects <= after
+        assert reached / len(place.segments) >= 0.7, (seed, reached, len(place.segments))

@@ -5,11 +5,15 @@ concatenated features of the operator's arguments, in parameter order, to the me
 log-variance of a diagonal Gaussian over the controller's continuous parameters. It is
 fitted by Gaussian negative log-likelihood on the partition's transitions, full batch,
 with Adam (the paper: as Chitnis et al. 2021, without their discriminator and rejection
-sampling) for ``SAMPLER_ITERATIONS`` = 3,000 iterations. The authors' code stops at
-1,000, where some initialisations had not yet found the mean: on one PickPlace1D run,
-after 192 transitions, the place sampler fitted with the run's seed covered the target in
-5% of draws (tasks solved fell from 44 to 12 of 50 between two episodes), and over 12
-seeds its worst fit covered it in 5% at 1,000 iterations, 15% at 2,000 and 62% at 3,000.
+sampling) for ``SAMPLER_ITERATIONS`` = 1,000 iterations, as the authors' code does, from
+``SAMPLER_RESTARTS`` = 8 initialisations at once, keeping the best (see
+:func:`fit_sampler`). With one initialisation, 1,000 iterations were not always enough:
+on one PickPlace1D run, after 192 transitions, the place sampler fitted with the run's
+seed covered the target in 5% of draws (tasks solved fell from 44 to 12 of 50 between two
+episodes). Measured on the place-and-cover partition of a 132-transition run (85
+transitions, expert interpretation, 12 seeds; the share of drawn actions whose operator's
+effects then hold): 3,000 iterations of one network: worst seed 24%, mean 75%; 1,000
+iterations, best of 8: worst 75%, mean 80%, in a quarter of the time.
 
 Inputs and targets are shifted and scaled per column (see :func:`_spread`); samples are
 mapped back and clipped to the controller's bounds. Everything a sampler needs is in its
@@ -26,7 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from apl.config import SAMPLER_ITERATIONS
+from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS
 from apl.learning.cache import FitCache, digest
 from apl.learning.dataset import column_scaling, derived_seed
 from apl.learning.operator_learning import Partition
@@ -130,28 +134,75 @@ def fit_sampler(
     controller: Controller,
     seed: int,
     n_iter: int = SAMPLER_ITERATIONS,
+    restarts: int = SAMPLER_RESTARTS,
     hidden: Sequence[int] = (32, 32),
     learning_rate: float = 1e-3,
 ) -> GaussianSampler:
-    """Fit a Gaussian sampler to inputs X (n, d) and controller parameters Y (n, p)."""
+    """Fit a Gaussian sampler to inputs X (n, d) and controller parameters Y (n, p).
+
+    ``restarts`` networks, initialised with seeds drawn from ``seed`` (the first with
+    ``seed`` itself), are trained together, their weights stacked into (k, ...) tensors
+    with one ``torch.baddbmm`` per layer (as the ensemble's members are); the one with
+    the lowest final training NLL is kept. Some initialisations find only one mode or
+    none within the step budget: on PickPlace1D, one place-sampler fit ended at a
+    training NLL of +5.4 (against -5.2 to -5.5 for five other seeds on the same data)
+    and covered a target in 1 of 190 draws. Each network's loss is its own mean NLL, so
+    its gradient, and Adam's update, are those it would get if trained alone; the
+    restarts cost little more than one network, since a step of these small networks is
+    mostly per-call overhead.
+    """
+    if restarts < 1 or n_iter < 1:
+        raise ValueError("restarts and n_iter must be at least 1")
     x_shift, x_scale = _spread(X)
     y_shift, y_scale = _spread(Y)
     Xt = (torch.as_tensor(X, dtype=torch.float32) - x_shift) / x_scale
     Yt = (torch.as_tensor(Y, dtype=torch.float32) - y_shift) / y_scale
+    seeds = [seed, *np.random.SeedSequence(seed).generate_state(restarts - 1).tolist()]
+    nets = []
     with torch.random.fork_rng(devices=[]):  # seeded initialisation, global RNG untouched
-        torch.manual_seed(seed)
-        net = _network(X.shape[1], hidden, Y.shape[1])
-    opt = torch.optim.Adam(net.parameters(), lr=learning_rate)
+        for s in seeds:
+            torch.manual_seed(s)
+            nets.append(_network(X.shape[1], hidden, Y.shape[1]))
+    params = _stack(nets)
+    opt = torch.optim.Adam(params, lr=learning_rate, fused=True)
+    Xs, Ys = Xt.expand(restarts, *Xt.shape), Yt.expand(restarts, *Yt.shape)
     with single_thread():
         for _ in range(n_iter):
             opt.zero_grad(set_to_none=True)
-            mean, log_var = net(Xt).chunk(2, dim=1)
-            log_var = log_var.clamp(_LOG_VAR_MIN, _LOG_VAR_MAX)
-            nll = 0.5 * (log_var + (Yt - mean) ** 2 * torch.exp(-log_var))
-            nll.mean().backward()
+            _nll(params, Xs, Ys).sum().backward()
             opt.step()
+        with torch.no_grad():
+            final = np.nan_to_num(_nll(params, Xs, Ys).double().numpy(), nan=np.inf)
+    best = int(np.argmin(final))
+    log.debug("sampler for %s: training NLL per restart %s", controller.name, final.round(3))
+    net = nets[best]
+    linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+    with torch.no_grad():
+        for linear, weight, bias in zip(linears, params[::2], params[1::2], strict=True):
+            linear.weight.copy_(weight[best].T)
+            linear.bias.copy_(bias[best, 0])
     stats = {"x_shift": x_shift, "x_scale": x_scale, "y_shift": y_shift, "y_scale": y_scale}
     return GaussianSampler(net.eval(), stats, controller)
+
+
+def _stack(nets: Sequence[torch.nn.Sequential]) -> list[torch.Tensor]:
+    """The networks' weights (k, in, out) and biases (k, 1, out), layer by layer."""
+    layers = [[m for m in net if isinstance(m, torch.nn.Linear)] for net in nets]
+    params = []
+    for same_layer in zip(*layers, strict=True):
+        params.append(torch.stack([m.weight.detach().T for m in same_layer]).requires_grad_())
+        params.append(torch.stack([m.bias.detach()[None] for m in same_layer]).requires_grad_())
+    return params
+
+
+def _nll(params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor) -> torch.Tensor:
+    """Each stacked network's mean Gaussian NLL (k,) on rows X (k, n, d), targets Y (k, n, p)."""
+    h = X
+    for layer in range(0, len(params) - 2, 2):
+        h = torch.relu(torch.baddbmm(params[layer + 1], h, params[layer]))
+    mean, log_var = torch.baddbmm(params[-1], h, params[-2]).chunk(2, dim=2)
+    log_var = log_var.clamp(_LOG_VAR_MIN, _LOG_VAR_MAX)
+    return (0.5 * (log_var + (Y - mean) ** 2 * torch.exp(-log_var))).mean(dim=(1, 2))
 
 
 def learn_samplers(
@@ -159,6 +210,7 @@ def learn_samplers(
     seed: int,
     n_iter: int = SAMPLER_ITERATIONS,
     cache: FitCache[GaussianSampler] | None = None,
+    restarts: int = SAMPLER_RESTARTS,
 ) -> list[Operator]:
     """Each partition's operator with a sampler fitted to its transitions.
 
@@ -180,12 +232,12 @@ def learn_samplers(
         def fit(
             X: np.ndarray = X, Y: np.ndarray = Y, c: Controller = op.controller, s: int = op_seed
         ) -> GaussianSampler:
-            return fit_sampler(X, Y, c, s, n_iter)
+            return fit_sampler(X, Y, c, s, n_iter, restarts)
 
         if cache is None:
             sampler = fit()
         else:
-            sampler = cache.get(digest(op.controller.name, op_seed, n_iter, X, Y), fit)
+            sampler = cache.get(digest(op.controller.name, op_seed, n_iter, restarts, X, Y), fit)
         if not _finite(sampler):  # NaN or inf in the data: the fit learned nothing usable
             log.warning(
                 "operator %s: no sampler could be learned from its %d transitions (the fit "

@@ -336,7 +336,7 @@ class MLPEnsemble:
         """
         for p in params:
             p.requires_grad_(True)
-        opt = torch.optim.Adam(params, lr=self.learning_rate)
+        opt = torch.optim.Adam(params, lr=self.learning_rate, fused=True)
         best = np.full(params[0].shape[0], np.inf)
         improved_at = np.zeros(params[0].shape[0], dtype=np.int64)
         for step in range(1, max_iter + 1):
