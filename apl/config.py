@@ -33,8 +33,8 @@ APPROACHES: dict[str, tuple[str, str]] = {
 #: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
 EXPLORERS = ("lookahead", "glib", "random", "none")
-#: Adam steps per sampler fit (3,000, not the authors' 1,000: apl/learning/sampler_learning.py)
-SAMPLER_ITERATIONS = 3000
+#: Adam steps per sampler fit (the authors' 1,000; apl/learning/sampler_learning.py says why)
+SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
 SAMPLER_RESTARTS = 8
 QUERY_POLICIES = ("entropy", "all", "none", "random")

@@ -5,21 +5,21 @@ concatenated features of the operator's arguments, in parameter order, to the me
 log-variance of a diagonal Gaussian over the controller's continuous parameters. It is
 fitted by Gaussian negative log-likelihood on the partition's transitions, full batch,
 with Adam (the paper: as Chitnis et al. 2021, without their discriminator and rejection
-sampling) for ``SAMPLER_ITERATIONS`` = 3,000 iterations, from ``SAMPLER_RESTARTS`` = 8
-initialisations at once, keeping the best (see :func:`fit_sampler`).
+sampling) for ``SAMPLER_ITERATIONS`` = 1,000 iterations, as the authors' code does, from
+``SAMPLER_RESTARTS`` = 8 initialisations at once, keeping the best (see :func:`fit_sampler`).
 
-Both settings are measured, not guessed. Restarts: with one initialisation some fits fail
-(on one PickPlace1D run, after 192 transitions, the place sampler fitted with the run's
-seed covered the target in 5% of draws, and tasks solved fell from 44 to 12 of 50 between
-two episodes); on the place-and-cover partition of a 132-transition run (85 transitions,
-expert interpretation, 12 seeds; the share of drawn actions whose operator's effects then
-hold), 3,000 iterations of one network gave worst seed 24%, mean 75%, and 1,000
-iterations, best of 8, worst 75%, mean 80%. Iterations: the authors' 1,000 leave the
-variance wide, so placements spread towards a target's edges, where the learned
-``Covers`` is least sure; three 300-transition runs at 1,000 (best of 8) had 1.4
-execution failures per evaluation after 100 transitions, against 0.6 at 3,000, and on
-one run's final classifiers the same data gave 45/50 (5 execution failures) at 1,000 and
-50/50 at 3,000, best of 8 both times (49 with one network).
+Both settings were measured on PickPlace1D ``main`` (docs/results.md). Restarts: with one
+initialisation some fits fail; one place sampler, after 282 transitions, sent 1 of 190
+draws into a place region and tasks solved fell from 50 to 5 for an episode. On the
+place-and-cover partition of a 132-transition run (85 transitions, expert
+interpretation, 12 seeds; the share of drawn actions whose operator's effects then hold),
+3,000 iterations of one network gave worst seed 24%, mean 75%, and 1,000 iterations, best
+of 8, worst 75%, mean 80%. Iterations: 3,000 (best of 8) fits tighter samplers, with
+fewer execution failures on the same classifiers (one run's final models: 50/50 against
+45/50 at 1,000), but in three 300-transition runs one seed stalled at 19-20/50 for more
+than 100 transitions, asking little, which no seed did at 1,000 (a guess at why, not
+shown: tighter samplers give the lookahead explorer less varied placements to find
+uncertain states among). 1,000 is also a third of the cost.
 
 Inputs and targets are shifted and scaled per column (see :func:`_spread`); samples are
 mapped back and clipped to the controller's bounds. Everything a sampler needs is in its
