@@ -85,8 +85,7 @@ class GaussianSampler:
         # single row numpy's matmuls cost a fraction of torch's per-call overhead
         self._layers = [
             (m.weight.detach().double().numpy().T, m.bias.detach().double().numpy())
-            for m in net
-            if isinstance(m, torch.nn.Linear)
+            for m in _linears(net)
         ]
         self._np_stats = {k: v.double().numpy() for k, v in stats.items()}
 
@@ -149,10 +148,8 @@ def fit_sampler(
     ``restarts`` networks, initialised with seeds drawn from ``seed`` (the first with
     ``seed`` itself), are trained together, their weights stacked into (k, ...) tensors
     with one ``torch.baddbmm`` per layer (as the ensemble's members are); the one with
-    the lowest final training NLL is kept. Some initialisations find only one mode or
-    none within the step budget: on PickPlace1D, one place-sampler fit ended at a
-    training NLL of +5.4 (against -5.2 to -5.5 for five other seeds on the same data)
-    and covered a target in 1 of 190 draws. Each network's loss is its own mean NLL, so
+    the lowest final training NLL is kept (the module's docstring has the measurements
+    behind this). Each network's loss is its own mean NLL, so
     its gradient, and Adam's update, are those it would get if trained alone; the
     restarts cost little more than one network, since a step of these small networks is
     mostly per-call overhead.
@@ -182,9 +179,8 @@ def fit_sampler(
     best = int(np.argmin(final))
     log.debug("sampler for %s: training NLL per restart %s", controller.name, final.round(3))
     net = nets[best]
-    linears = [m for m in net if isinstance(m, torch.nn.Linear)]
     with torch.no_grad():
-        for linear, weight, bias in zip(linears, params[::2], params[1::2], strict=True):
+        for linear, weight, bias in zip(_linears(net), params[::2], params[1::2], strict=True):
             linear.weight.copy_(weight[best].T)
             linear.bias.copy_(bias[best, 0])
     stats = {"x_shift": x_shift, "x_scale": x_scale, "y_shift": y_shift, "y_scale": y_scale}
@@ -193,12 +189,16 @@ def fit_sampler(
 
 def _stack(nets: Sequence[torch.nn.Sequential]) -> list[torch.Tensor]:
     """The networks' weights (k, in, out) and biases (k, 1, out), layer by layer."""
-    layers = [[m for m in net if isinstance(m, torch.nn.Linear)] for net in nets]
+    layers = [_linears(net) for net in nets]
     params = []
     for same_layer in zip(*layers, strict=True):
         params.append(torch.stack([m.weight.detach().T for m in same_layer]).requires_grad_())
         params.append(torch.stack([m.bias.detach()[None] for m in same_layer]).requires_grad_())
     return params
+
+
+def _linears(net: torch.nn.Sequential) -> list[torch.nn.Linear]:
+    return [m for m in net if isinstance(m, torch.nn.Linear)]
 
 
 def _nll(params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor) -> torch.Tensor:
