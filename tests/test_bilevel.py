@@ -95,16 +95,40 @@ def test_planner_failures_are_planning_failures_with_a_reason(
     assert reason in outcome.reason
 
 
+class _Keeping:
+    """Real Fast Downward (one plan a call), keeping each call's plan in apl's operator names."""
+
+    name = "fast-downward"
+    multi_plan = False
+
+    def __init__(self) -> None:
+        self.inner = REGISTRY.create("planners", "fast-downward")
+        self.plans: list[tuple[str, ...]] = []
+
+    def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
+        result = self.inner.solve(domain, problem, max_plans=max_plans, timeout=timeout)
+        for plan in result.plans:
+            steps = [step.strip("()").split() for step in plan]
+            self.plans.append(tuple(" ".join([original_name(s[0]), *s[1:]]) for s in steps))
+        return result
+
+
 def test_single_plan_planners_are_asked_again_with_failed_sketches_forbidden() -> None:
+    """A simulator in which nothing moves: no sketch refines, so each is forbidden in turn
+    and the planner must come back with a plan it has not given before."""
     domain = PickPlace1D()
     task = _hand_empty_task()
-    never = PlanResult(PlanStatus.SOLVED, [["(pick rob b0)", "(place rob b0 t1)"]])
-    planner = _Scripted(never)
-    outcome = oracle(domain, planner, n_abstract=3, timeout=5.0).plan(
-        task, np.random.default_rng(0)
-    )
-    assert not outcome.solved
-    assert planner.calls == 3
+    planner = _Keeping()
+    bilevel = oracle_planner(domain, planner, BilevelConfig(n_abstract=3, timeout=60.0))
+    bilevel.simulate = lambda state, action: state
+    outcome = bilevel.plan(task, np.random.default_rng(0))
+    assert not outcome.solved and "could not refine" in outcome.reason
+    assert len(planner.plans) == 3
+    first, *later = planner.plans
+    assert first == ("pick rob b0", "place rob b0 t0")  # the shortest plan, asked first
+    for i, plan in enumerate(later, 1):
+        for earlier in planner.plans[:i]:  # neither a forbidden plan nor one extending it
+            assert plan[: len(earlier)] != earlier, (plan, earlier)
 
 
 def test_forbidding_removes_exactly_the_forbidden_plans() -> None:

@@ -13,6 +13,10 @@ import sys
 import time
 from pathlib import Path
 
+from apl.checkpoint import load
+from apl.domains.pickplace1d import PickPlace1D
+from apl.human import state_key
+
 PROMPT = re.compile(rb"Is (\S+\(.*?\)) true\? \[y/n/s\] ")
 
 
@@ -70,11 +74,18 @@ def test_human_answers_survive_an_interruption(tmp_path: Path) -> None:
 
     code, second = _drive(["learn", "--resume", str(run)], answers_before_interrupt=None)
     assert code == 0
-    again = {a.decode() for a in second} & {row["atom"] for row in saved}
     # the same atoms recur in later states; what matters is no (state, atom) is asked twice
     rows = [json.loads(line) for line in (run / "human_answers.jsonl").read_text().splitlines()]
     keys = [(row["state"], row["atom"]) for row in rows]
     assert len(keys) == len(set(keys)), "an answer was asked for twice"
     assert len(rows) == 5 + len(second)
-    assert any(row["label"] is None for row in rows) or "Covers(b1, t1)" not in again
+    # every answer given, before the interruption and after, is in the finished run's
+    # dataset with the person's label, and every skip (Covers(b1, t1)) is left out of it
+    answers = {key: row["label"] for key, row in zip(keys, rows, strict=True)}
+    skipped = {key for key, label in answers.items() if label is None}
+    assert skipped and all(atom == "Covers(b1, t1)" for _, atom in skipped)
+    dataset = load(run / "checkpoint.json", PickPlace1D()).dataset
+    labels = {(state_key(ex.state), repr(ex.atom)): ex.label for ex in dataset}
+    assert not skipped & set(labels), "a skipped answer reached the dataset"
+    assert all(labels[key] == label for key, label in answers.items() if label is not None)
     assert json.loads((run / "config.json").read_text())["expert"] == "human"

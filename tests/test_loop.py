@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from types import FrameType
 from typing import Any, ClassVar
 
-import numpy as np
 import pytest
 
 from apl.config import LearnConfig
@@ -48,28 +48,45 @@ def metrics(run_dir: Path) -> list[dict[str, Any]]:
     return rows
 
 
-class _WatchedPickPlace(PickPlace1D):
-    """PickPlace1D whose expert interpretations record which function asked them."""
+#: where the expert's interpretation may be asked, as (module, function) of the nearest
+#: caller outside the interpretation's plumbing: the expert answering a query, the expert's
+#: initial examples, the evaluator judging an executed plan, and the run directory's
+#: snapshot of the expert's truth for the report's figure
+EXPERT_CALLERS = frozenset(
+    {
+        ("apl/expert.py", "answer"),
+        ("apl/expert.py", "initial_examples"),
+        ("apl/evaluation.py", "evaluate"),
+        ("apl/snapshots.py", "_expert"),
+    }
+)
+#: modules that only pass a classifier's call through (batching, abstraction)
+PLUMBING = ("apl/abstraction.py", "domains/pickplace1d/expert.py")
 
-    #: the expert answering, the expert's initial examples, the evaluator judging a plan,
-    #: and the run directory's snapshot of the expert's truth for the report's figure
-    allowed: ClassVar[frozenset[str]] = frozenset(
-        {"answer", "initial_examples", "evaluate", "save_snapshot"}
-    )
-    callers: ClassVar[list[str]] = []
+
+def _caller() -> tuple[str, str]:
+    """The nearest function outside the plumbing that led to this call, as (module, name)."""
+    frame: FrameType | None = sys._getframe(2)  # the watched classifier's caller
+    while frame is not None:
+        path = Path(frame.f_code.co_filename).as_posix()
+        if not path.endswith(PLUMBING):
+            module = next((m for m, _ in EXPERT_CALLERS if path.endswith(m)), path)
+            return module, frame.f_code.co_name
+        frame = frame.f_back
+    return "", ""
+
+
+class _WatchedPickPlace(PickPlace1D):
+    """PickPlace1D whose expert interpretations record who asked them."""
+
+    callers: ClassVar[list[tuple[str, str]]] = []
 
     def expert_interpretation(self):  # type: ignore[no-untyped-def]
         inner = super().expert_interpretation()
 
         def watch(classify):  # type: ignore[no-untyped-def]
             def classify_and_record(state, groundings):  # type: ignore[no-untyped-def]
-                names, frame = set(), sys._getframe(1)
-                for _ in range(15):  # the calling functions, nearest first
-                    if frame is None:
-                        break
-                    names.add(frame.f_code.co_name)
-                    frame = frame.f_back
-                self.callers.append(next(iter(sorted(names & self.allowed)), "FORBIDDEN"))
+                self.callers.append(_caller())
                 return classify(state, groundings)
 
             return classify_and_record
@@ -87,10 +104,12 @@ def test_the_learner_sees_the_expert_only_through_answers(tmp_path: Path) -> Non
     }
     registry = Registry.discover(use_env=False)
     registry.entries["domains"]["watched"] = _WatchedPickPlace
+    _WatchedPickPlace.callers.clear()
     run = run_to_end(small(domain="watched", transitions=3), tmp_path / "run", registry)
-    callers = _WatchedPickPlace.callers
-    assert "FORBIDDEN" not in callers
-    assert {"answer", "initial_examples"} <= set(callers)
+    callers = set(_WatchedPickPlace.callers)
+    assert callers <= EXPERT_CALLERS, callers - EXPERT_CALLERS
+    assert {("apl/expert.py", "answer"), ("apl/expert.py", "initial_examples")} <= callers
+    assert ("apl/evaluation.py", "evaluate") in callers
     assert not hasattr(run.parts.learner, "expert")
 
 
@@ -131,7 +150,12 @@ def test_query_policies_ask_what_their_names_say(
 
 
 def test_every_approach_runs_and_random_actions_act(tmp_path: Path) -> None:
+    domain = PickPlace1D()
     for approach in ("glib", "random-actions", "ask-randomly"):
         run = run_to_end(small(approach=approach, transitions=3), tmp_path / approach)
         assert run.progress.transitions == 3, approach
-        assert np.isfinite(run.progress.query_cost)
+        explored = run.parts.learner.transitions[-3:]
+        for t in explored:  # the steps taken are the environment's own transitions
+            assert t.next_state.allclose(domain.simulate(t.state, t.action)), approach
+        counts = run.progress.queries_per_predicate
+        assert sum(counts.values()) == run.progress.query_cost <= 7 * 4, approach

@@ -8,6 +8,7 @@ import pytest
 from apl.abstraction import abstract, goal_holds
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCKS, PICK_PLACE, ROBOT_OBJ, TARGETS, held_block
+from apl.structs import State
 
 
 @pytest.fixture(scope="module")
@@ -52,19 +53,29 @@ def test_demonstrations_reach_their_goals_in_one_to_four_actions(domain: PickPla
 
 
 def test_pick_then_partial_place_gives_partial_overlap(domain: PickPlace1D) -> None:
-    """A grasp far from the block's centre leaves the target partly uncovered."""
-    task = next(t for t in domain.sample_tasks("test", 50, seed=1) if held_block(t.init) is None)
-    s = task.init
+    """A grasp far from the block's centre leaves the target partly uncovered; a centred
+    grasp, placed the same way, covers it. Nothing is in the way of either place."""
+    s = State(
+        {
+            BLOCKS[0]: [0.1, 0.1, 0.0],
+            BLOCKS[1]: [0.9, 0.07, 0.0],
+            TARGETS[0]: [0.4, 0.05],
+            TARGETS[1]: [0.65, 0.03],
+            ROBOT_OBJ: [0.5, 0.5, 1.0],
+        }
+    )
     b, t = BLOCKS[0], TARGETS[0]
-    s1 = domain.simulate(s, PICK_PLACE.action((), [s[b][0] + 0.045]))
-    assert held_block(s1) == b
-    s2 = domain.simulate(s1, PICK_PLACE.action((), [s[t][0]]))
     expert = domain.expert_interpretation()
-    atoms = abstract(s2, domain.predicates, expert)
-    if s2.allclose(s1):  # blocked by the other block: nothing happens
-        return
-    assert domain.predicate("HandEmpty")(ROBOT_OBJ) in atoms
-    assert domain.predicate("Covers")(b, t) not in atoms
+    hand_empty, covers = domain.predicate("HandEmpty")(ROBOT_OBJ), domain.predicate("Covers")(b, t)
+    for offset, covered in ((0.045, False), (0.0, True)):
+        s1 = domain.simulate(s, PICK_PLACE.action((), [s[b][0] + offset]))
+        assert held_block(s1) == b
+        s2 = domain.simulate(s1, PICK_PLACE.action((), [s[t][0]]))
+        assert held_block(s2) is None, "nothing is in the way: the place happens"
+        assert s2[b][0] == pytest.approx(s[t][0] - offset)  # the block keeps its grasp offset
+        atoms = abstract(s2, domain.predicates, expert)
+        assert hand_empty in atoms
+        assert (covers in atoms) == covered, offset
 
 
 def test_actions_elsewhere_do_nothing_and_bounds_are_enforced(domain: PickPlace1D) -> None:

@@ -26,6 +26,10 @@ REGISTRY = Registry.discover(use_env=False)
 FD_DRIVER = Path(up_fast_downward.__file__).parent / "downward" / "fast-downward.py"
 PYTHON = shlex.quote(sys.executable)
 FILES = "{domain} {problem} {plan}"
+#: how long past its timeout a planner may take to return and a killed process to be gone,
+#: on a loaded machine: process start-up, unified-planning's ~1 s polling of anytime
+#: engines, and two busy cores (the planners return within about 1.5 s on an idle one)
+LOADED_SLACK = 15.0
 
 
 def fast_downward_command() -> str:
@@ -55,7 +59,7 @@ def alive(pid: int) -> bool:
         return False
 
 
-def wait_dead(pids: set[int], grace: float = 2.0) -> set[int]:
+def wait_dead(pids: set[int], grace: float = LOADED_SLACK) -> set[int]:
     """The pids still alive after ``grace`` seconds (SIGTERM takes a moment)."""
     deadline = time.monotonic() + grace
     while any(alive(p) for p in pids) and time.monotonic() < deadline:
@@ -154,8 +158,8 @@ def test_up_engine_timeout_leaves_no_process_and_no_file(
     status, pids = solve_watching_children(
         REGISTRY.create("planners", name), *pigeonhole(10), timeout=1.0
     )
-    assert status is PlanStatus.TIMEOUT
-    assert time.perf_counter() - start < 4.0
+    assert status is PlanStatus.TIMEOUT  # pigeonhole(10) takes far longer than 1 s to refute
+    assert time.perf_counter() - start < 1.0 + LOADED_SLACK
     assert pids, "the engine should have run in a subprocess"
     assert not wait_dead(pids)
     assert not list(tmp_path.iterdir())
@@ -215,7 +219,7 @@ time.sleep(1000)
     start = time.perf_counter()
     result = planner.solve(DOMAIN, SOLVABLE, max_plans=1, timeout=1.0)
     assert result.status is PlanStatus.TIMEOUT and not result.plans
-    assert time.perf_counter() - start < 2.0
+    assert time.perf_counter() - start < 1.0 + LOADED_SLACK  # the script sleeps 1,000 s
     pids = {int(p) for p in pid_file.read_text().split()}
     assert len(pids) == 2 and not wait_dead(pids)
 

@@ -81,7 +81,7 @@ def _assert_no_planner_left(records: Path) -> int:
     """Every process a planner call recorded is gone (a killed one may take a moment to be
     reaped), and this process has no children; returns how many processes there were."""
     pids = [int(p) for record in records.iterdir() for p in record.read_text().split()]
-    deadline = time.monotonic() + 2.0
+    deadline = time.monotonic() + 15.0  # a SIGKILLed process is reaped late on a busy machine
     while any(_alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not [p for p in pids if _alive(p)]

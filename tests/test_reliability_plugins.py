@@ -137,10 +137,10 @@ def test_the_time_limit_also_stops_a_block_in_another_thread() -> None:
         worker = threading.Thread(target=spin, args=(limit, seconds))
         start = time.monotonic()
         worker.start()
-        worker.join(timeout=10)
+        worker.join(timeout=30)
         assert not worker.is_alive()
-        if seconds > limit:
-            assert time.monotonic() - start < 5
+        if seconds > limit:  # stopped well before its 30 s block would end, however busy
+            assert time.monotonic() - start < 15
     stopped = outcome["0.2/30.0"]
     assert isinstance(stopped, TimeLimitExceeded)
     assert str(stopped) == "did not finish within 0.2 s"

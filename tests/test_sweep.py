@@ -231,11 +231,12 @@ def test_a_run_stops_at_its_checkpoint_when_its_sweep_stops(
     args = sweep_args(out, tiny_config, "--scheduler", scheduler, approaches="main", seeds="0")
     procs.start("stopped-sweep", args)
     checkpoint = out / "pickplace1d" / "main" / "seed0" / "checkpoint.json"
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 180
     while not (checkpoint.exists() and json.loads(checkpoint.read_text())["progress"]["episode"]):
         assert time.monotonic() < deadline, "the run never reached its first episode"
         time.sleep(0.1)
     procs.kill("stopped-sweep")
+    deadline = time.monotonic() + 180  # a wait of its own, not what the first one left
     with Client(scheduler, timeout="30s") as client:
         # the tasks each worker holds, executing or cancelled (a lambda: pickled by value)
         def held() -> bool:
