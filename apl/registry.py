@@ -8,7 +8,8 @@ Plugins are found three ways, and only these three:
   variable, whose ``.py`` files mark their plugins with :func:`plugin`.
 
 Some groups also take a prefixed name that builds a plugin from its suffix: ``up:NAME`` for
-any unified-planning engine, ``sklearn:module.Class`` for any scikit-learn classifier.
+any unified-planning engine, ``sklearn:module.Class`` for any scikit-learn classifier,
+``expert:DOMAIN`` for DOMAIN's expert interpretation in place of learned classifiers.
 
 A plugin that fails to import is reported with its error, never silently skipped. The
 registry is an ordinary object made per command, not module-level state.
@@ -59,7 +60,10 @@ BUILTINS: dict[str, dict[str, str]] = {
 #: prefix -> "module:factory"; the factory takes the text after the colon
 PREFIXES: dict[str, dict[str, str]] = {
     "planners": {"up": "apl.plugins.planners.up_engines:engine_planner"},
-    "classifiers": {"sklearn": "apl.learning.classifier:sklearn_classifier"},
+    "classifiers": {
+        "sklearn": "apl.learning.classifier:sklearn_classifier",
+        "expert": "apl.plugins.classifiers.expert:ExpertClassifier",
+    },
 }
 
 T = TypeVar("T")

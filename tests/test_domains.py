@@ -185,18 +185,21 @@ def _two_table_blocks(domain: Blocks) -> tuple[State, Object, Object]:
     raise AssertionError("no task with two clear blocks on the table")
 
 
-@pytest.mark.parametrize(("offset", "stays"), [(0.3, True), (0.6, False), (0.75, False)])
-def test_a_block_put_half_off_another_falls(blocks: Blocks, offset: float, stays: bool) -> None:
+@pytest.mark.parametrize(("offset", "lands"), [(0.3, False), (0.75, False), (1.05, True)])
+def test_a_block_is_put_on_the_table_or_not_at_all(
+    blocks: Blocks, offset: float, lands: bool
+) -> None:
+    """PutOnTable over (part of) another block fails and changes nothing; clear of it, the
+    block lands on the table, upright, and the other block is untouched."""
     state, a, b = _two_table_blocks(blocks)
     inwards = 1.0 if state[b][0] < np.mean(TABLE.x_range) else -1.0  # keep the spot on the table
     spot = TABLE.to_unit(state[b][0] + inwards * offset * BLOCK_SIZE, state[b][1])
     after = blocks.simulate(state, SYMBOLS.put_on_table.action([ROBOT_OBJ], spot))
-    on = bool(blocks.expert_interpretation()[SYMBOLS.on](after, [(a, b)])[0])
-    assert on == stays
-    assert after[b][4] == (0.0 if stays else 1.0)  # b's clear bit follows what happened
-    if not stays:
-        assert after[a][2] < state[b][2] + BLOCK_SIZE / 2  # a fell to the table's level
-        assert np.allclose(after[b], state[b])  # b was not knocked
+    if not lands:
+        assert after.allclose(state)
+        return
+    assert bool(blocks.expert_interpretation()[SYMBOLS.on_table](after, [(a,)])[0])
+    assert np.allclose(after[b], state[b])
 
 
 def test_blocked_grasps_and_stacks_do_nothing(blocks: Blocks) -> None:

@@ -8,6 +8,13 @@ the simulator runs them, and the step is accepted when every atom of subgoal i+1
 the abstracted next state. A step gets ``n_samples`` tries; when they run out, refinement
 backtracks and resamples the step before. The whole task has one time budget.
 
+A step whose controller has no continuous parameters (Blocks' Pick and Stack) gets one try:
+the simulator is deterministic, so its other tries would repeat the same action from the
+same state. Tried ``n_samples`` times, each such step multiplied the backtracking: a
+Blocks sketch whose 15th step could not pick a block (a neighbour put down in its way
+eleven steps before) spent its whole 10 s resampling the parameterless steps between,
+2,462 identical failed Picks, and never went back to the put-down (docs/domains.md).
+
 Planners that return one plan (Fast Downward, command-line planners) give one sketch; those
 that return several (pyperplan's A* generator, SymK's top-k) give up to ``n_abstract``.
 """
@@ -222,10 +229,11 @@ class BilevelPlanner:
         states: list[State] = [init] + [init] * n
         actions: list[Action | None] = [None] * n
         tries = [0] * n
+        limits = [self.config.n_samples if len(op.operator.controller.low) else 1 for op in sketch]
         samples = 0
         i = 0
         while i < n:
-            if tries[i] >= self.config.n_samples:
+            if tries[i] >= limits[i]:
                 if i == 0:
                     return None, samples
                 tries[i] = 0

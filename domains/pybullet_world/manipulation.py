@@ -135,18 +135,22 @@ class TabletopArm:
         return self._release(lower + np.array([0.0, 0.0, BLOCK_SIZE + DROP]))
 
     def put(self, u: float, v: float) -> bool:
-        """Lower the held block at normalised table point (u, v) onto whatever is there."""
+        """Put the held block on the table at normalised point (u, v); fail where another
+        block's footprint overlaps that spot.
+
+        Lowering it onto whatever was there instead put blocks on other blocks, or half on
+        one, where they fell against a tower: a PutOnTable that stacks is the Stack
+        operator again under another controller, and a block left leaning is in a state no
+        operator describes. Both were learned from exploration (docs/domains.md).
+        """
         if self.held is None:
             return False
         x, y = self.table.to_world(u, v)
-        support = self.table.top
         for i in range(len(self.scene.blocks)):
-            if i == self.held:
-                continue
             other = self.scene.block_position(i)
-            if abs(other[0] - x) < BLOCK_SIZE and abs(other[1] - y) < BLOCK_SIZE:
-                support = max(support, other[2] + BLOCK_HALF)
-        return self._release(np.array([x, y, support + BLOCK_HALF + DROP]))
+            if i != self.held and abs(other[0] - x) < BLOCK_SIZE and abs(other[1] - y) < BLOCK_SIZE:
+                return False
+        return self._release(np.array([x, y, self.table.top + BLOCK_HALF + DROP]))
 
     def _release(self, block_target: Array) -> bool:
         assert self.held is not None

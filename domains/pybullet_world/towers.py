@@ -10,10 +10,18 @@ every clear block that is not well placed and not on the table: onto its goal su
 that is well placed and clear, else onto a free table spot. Phase two stacks, bottom up,
 each block whose goal support is now well placed and clear. With n blocks that is at
 most 2(n - 1) + 2(n - 1) actions: 20 for six blocks.
+
+Blocks go down on the table at a random free spot, drawn with a generator seeded by the
+state the script starts from, so the script stays a function of its task. Its put-downs
+are the data a learned PutOnTable sampler is fitted to: from the first free point of a
+fixed grid (as before), 42 of Blocks' 44 demonstrated put-downs went to two grid corners,
+the sampler learned those, and on six-block tables it kept putting blocks where they
+blocked the next Pick (docs/domains.md).
 """
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -49,6 +57,7 @@ class _Script:
         self.robot = robot
         self.plan: list[Action] = []
         self._interp = symbols.interpretation()
+        self._rng = np.random.default_rng(zlib.crc32(state.vec(state.objects).tobytes()))
 
     def holds(self, atom: GroundAtom) -> bool:
         return bool(self._interp[atom.predicate](self.state, [atom.objects])[0])
@@ -84,7 +93,7 @@ class _Script:
 
     def put_down(self, block: Object) -> bool:
         others = [self.state[b][:2] for b in self.state.objects_of(BLOCK) if b != block]
-        uv = free_spot(self.symbols.table, others, None)
+        uv = free_spot(self.symbols.table, others, self._rng)
         if uv is None:
             return False
         return self.act(self.symbols.put_on_table.action([self.robot], [float(x) for x in uv]))
