@@ -1,10 +1,13 @@
 """Checkpoints: everything a stopped run needs to continue as if it never stopped.
 
 A checkpoint is plain JSON (never a pickle): the counters, the states of every random
-generator, and the learner's data (labelled atoms and transitions, with each state stored
-once). Models are not stored: retraining is deterministic given the data and the seed, so
-the resumed run rebuilds exactly the models it had. It is written atomically after every
-episode.
+generator, the learner's data (labelled atoms and transitions, with each state stored
+once), and the samplers' memory (their weights as numbers). Classifiers are not stored:
+their fits are deterministic given the data and the seed, so the resumed run rebuilds
+exactly the classifiers it had. Samplers are, since a warm-started sampler depends on the
+fits before it (:class:`~apl.learning.sampler_learning.SamplerMemory`); with them the
+resumed run's retraining reuses exactly the samplers it had. It is written atomically
+after every episode.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any
 from apl.domain import Domain
 from apl.io import atomic_write_text
 from apl.learning.dataset import AtomDataset, Transition
+from apl.learning.sampler_learning import SamplerMemory
 from apl.structs import Action, GroundAtom, Object, State
 
 VERSION = 1
@@ -44,6 +48,7 @@ class Checkpoint:
     rngs: dict[str, Any]
     dataset: AtomDataset
     transitions: list[Transition]
+    samplers: SamplerMemory = field(default_factory=SamplerMemory)
 
 
 class _StateTable:
@@ -82,6 +87,7 @@ def save(path: Path, checkpoint: Checkpoint) -> None:
         "states": table.rows,
         "labels": labels,
         "transitions": transitions,
+        "samplers": checkpoint.samplers.to_json(),
     }
     atomic_write_text(path, json.dumps(data, separators=(",", ":")))
 
@@ -109,9 +115,11 @@ def load(path: Path, domain: Domain) -> Checkpoint:
             action = domain.controller(ctrl).action(_objects(state, names), params)
             transitions.append(Transition(state, action, states[sj]))
         progress = Progress(**data["progress"])
-    except (KeyError, IndexError, TypeError, ValueError) as err:
+        controllers = {c.name: c for c in domain.controllers}
+        samplers = SamplerMemory.from_json(data.get("samplers", {}), controllers)
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as err:
         raise CheckpointError(f"{path}: damaged or from another domain: {err}") from None
-    return Checkpoint(progress, data["rngs"], dataset, transitions)
+    return Checkpoint(progress, data["rngs"], dataset, transitions, samplers)
 
 
 def _state(row: dict[str, Any], domain: Domain) -> State:

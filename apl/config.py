@@ -37,6 +37,8 @@ EXPLORERS = ("lookahead", "glib", "random", "none")
 SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
 SAMPLER_RESTARTS = 8
+#: Adam steps of a warm-started sampler fit (0: every fit from scratch, as the paper does)
+SAMPLER_WARM_ITERATIONS = 250
 QUERY_POLICIES = ("entropy", "all", "none", "random")
 EXPERTS = ("oracle", "human")
 _FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -79,6 +81,7 @@ class LearnConfig:
     min_operator_data: int = 10
     sampler_iterations: int = SAMPLER_ITERATIONS
     sampler_restarts: int = SAMPLER_RESTARTS
+    sampler_warm_iterations: int = SAMPLER_WARM_ITERATIONS
     expert: str = "oracle"
     label_noise: float = 0.0
     transition_noise: float = 0.0
@@ -100,7 +103,7 @@ class LearnConfig:
         if self.query_policy is not None:
             _choice("query_policy", self.query_policy, QUERY_POLICIES)
         _choice("expert", self.expert, EXPERTS)
-        for name in ("seed", "transitions", "max_episodes"):
+        for name in ("seed", "transitions", "max_episodes", "sampler_warm_iterations"):
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ConfigError(f"{name} must be >= 0, got {value}")

@@ -13,14 +13,14 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS
+from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS, SAMPLER_WARM_ITERATIONS
 from apl.domain import Domain
 from apl.explore.explorers import Models
 from apl.learning.cache import FitCache
 from apl.learning.classifier import ClassifierFactory, PredicateClassifier
 from apl.learning.dataset import AtomDataset, Transition, train_classifiers
 from apl.learning.operator_learning import learn_operators
-from apl.learning.sampler_learning import GaussianSampler, learn_samplers
+from apl.learning.sampler_learning import SamplerMemory, learn_samplers
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner, Simulator
 from apl.planning.planner import TaskPlanner
 from apl.structs import Controller, Predicate, Type
@@ -57,6 +57,7 @@ class Learner:
         min_operator_data: int = 10,
         sampler_iterations: int = SAMPLER_ITERATIONS,
         sampler_restarts: int = SAMPLER_RESTARTS,
+        sampler_warm_iterations: int = SAMPLER_WARM_ITERATIONS,
     ) -> None:
         self.world = world
         self.classifier = classifier
@@ -64,18 +65,21 @@ class Learner:
         self.min_operator_data = min_operator_data
         self.sampler_iterations = sampler_iterations
         self.sampler_restarts = sampler_restarts
+        self.sampler_warm_iterations = sampler_warm_iterations
         self.dataset = AtomDataset()
         self.transitions: list[Transition] = []
         self.models: Models | None = None
         # the last retraining's fits: most episodes leave some predicates' labels and some
-        # partitions' transitions unchanged, and refitting those would give the same models
+        # partitions' transitions unchanged, and refitting those would give the same models;
+        # the samplers' memory also holds what warm starts continue from (checkpointed)
         self.classifier_cache: FitCache[PredicateClassifier] = FitCache()
-        self.sampler_cache: FitCache[GaussianSampler] = FitCache()
+        self.sampler_memory = SamplerMemory()
 
     def retrain(self) -> Models:
-        """Classifiers, then operators under them, then samplers; all as if from scratch
-        (a model whose training data did not change since the last retraining is reused,
-        which gives the same model as refitting it)."""
+        """Classifiers, then operators under them, then samplers. Classifiers are fitted as
+        if from scratch (one whose training data did not change since the last retraining
+        is reused, which gives the same model as refitting it); samplers continue from the
+        last retraining's fit of the same operator (see :class:`SamplerMemory`)."""
         interpretation = train_classifiers(
             self.dataset,
             self.world.predicates,
@@ -91,11 +95,12 @@ class Learner:
             partitions,
             self.seed,
             self.sampler_iterations,
-            self.sampler_cache,
+            self.sampler_memory,
             restarts=self.sampler_restarts,
+            warm_iter=self.sampler_warm_iterations,
         )
         self.classifier_cache.rotate()
-        self.sampler_cache.rotate()
+        self.sampler_memory.rotate()
         log.info("retrained: %d labelled atoms, %d operators", len(self.dataset), len(operators))
         self.models = Models(self.world.predicates, interpretation, operators, self.dataset)
         return self.models

@@ -99,6 +99,7 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         min_operator_data=config.min_operator_data,
         sampler_iterations=config.sampler_iterations,
         sampler_restarts=config.sampler_restarts,
+        sampler_warm_iterations=config.sampler_warm_iterations,
     )
     expert: Expert
     if config.expert == "human":
@@ -199,6 +200,7 @@ class Run:
         learner = self.parts.learner
         learner.dataset = data.dataset
         learner.transitions = data.transitions
+        learner.sampler_memory = data.samplers
         learner.retrain()
 
     def resume(self) -> None:
@@ -336,7 +338,9 @@ class Run:
         learner = self.parts.learner
         ckpt.save(
             self.dir / "checkpoint.json",
-            ckpt.Checkpoint(self.progress, rngs, learner.dataset, learner.transitions),
+            ckpt.Checkpoint(
+                self.progress, rngs, learner.dataset, learner.transitions, learner.sampler_memory
+            ),
         )
 
     def summary(self) -> dict[str, Any]:

@@ -101,7 +101,11 @@ def full_run(config: LearnConfig, run_dir: Path) -> dict[str, Any]:
         "calls": timer.calls,
         "fits_reused": {
             "classifiers": [learner.classifier_cache.hits, learner.classifier_cache.misses],
-            "samplers": [learner.sampler_cache.hits, learner.sampler_cache.misses],
+            "samplers": {
+                "reused": learner.sampler_memory.hits,
+                "warm": learner.sampler_memory.warm,
+                "fresh": learner.sampler_memory.fresh,
+            },
         },
         # ru_maxrss is in KiB on Linux
         "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
@@ -123,6 +127,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         default=[],
         metavar="KEY=VALUE",
         help="a classifier hyperparameter (LearnConfig.classifier_options), repeatable",
+    )
+    parser.add_argument(
+        "--set",
+        type=_option,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="any other LearnConfig key (eval_every=2, sampler_warm_iterations=0), repeatable",
     )
     parser.add_argument("--out", type=Path, help="keep the run directory here")
     parser.add_argument(
@@ -151,6 +163,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "eval_tasks": args.tasks,
             "classifier_options": options,
             **overrides,
+            **dict(args.set),
         }
     )
     if args.out is not None:

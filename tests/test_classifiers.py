@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -178,14 +179,19 @@ def test_guard_falls_back_to_one_member_without_member_proba(registry: Registry)
     np.testing.assert_allclose(clf.member_proba(X)[0], clf.predict_proba(X)[:, 1])
 
 
-def test_batched_ensemble_equals_a_loop_over_members() -> None:
+@pytest.mark.parametrize(("solver", "atol"), [("adam", 1e-5), ("lbfgs", 1e-3)])
+def test_batched_ensemble_equals_a_loop_over_members(solver: str, atol: float) -> None:
+    """Members trained in one batch are those trained alone: exactly so for Adam, and up to
+    float32 rounding for L-BFGS, whose line searches amplify the batched kernels' last-bit
+    differences (about 5e-6 after 5 iterations, 2e-4 at convergence)."""
     X, y = _data()
-    batched = MLPEnsemble(n_members=3, max_iter=200, seed=5).fit(X, y)
-    looped = [MLPEnsemble(n_members=1, max_iter=200, seed=5 + i).fit(X, y) for i in range(3)]
-    in_twos = MLPEnsemble(n_members=3, max_iter=200, seed=5, batch_rows=2 * len(X)).fit(X, y)
+    kw: dict[str, Any] = {"max_iter": 200, "solver": solver}
+    batched = MLPEnsemble(n_members=3, seed=5, **kw).fit(X, y)
+    looped = [MLPEnsemble(n_members=1, seed=5 + i, **kw).fit(X, y) for i in range(3)]
+    in_twos = MLPEnsemble(n_members=3, seed=5, batch_rows=2 * len(X), **kw).fit(X, y)
     expected = np.concatenate([m.member_proba(X) for m in looped])
-    np.testing.assert_allclose(batched.member_proba(X), expected, atol=1e-5)
-    np.testing.assert_allclose(in_twos.member_proba(X), expected, atol=1e-5)
+    np.testing.assert_allclose(batched.member_proba(X), expected, atol=atol)
+    np.testing.assert_allclose(in_twos.member_proba(X), expected, atol=atol)
     np.testing.assert_allclose(
         batched.predict_proba(X)[:, 1], batched.member_proba(X).mean(axis=0), atol=1e-12
     )
@@ -220,18 +226,23 @@ def test_numpy_inference_equals_the_torch_forward_pass() -> None:
 def test_warm_start_continues_from_the_previous_weights() -> None:
     X, y = _data()
     X2, y2 = _data(n=80, seed=1)
-    warm = MLPEnsemble(n_members=3, max_iter=400, warm_start=True, warm_iter=50, seed=2)
+    # Adam: learning rate 0 below makes a fit that only re-expresses the weights
+    warm = MLPEnsemble(
+        n_members=3, max_iter=400, warm_start=True, warm_iter=50, seed=2, solver="adam"
+    )
     warm.fit(X, y)
     first = [p.clone() for p in warm.params_]
     before = warm.member_proba(X2)
-    renormalised = MLPEnsemble(n_members=3, warm_start=True, warm_iter=1, learning_rate=0.0)
+    renormalised = MLPEnsemble(
+        n_members=3, warm_start=True, warm_iter=1, learning_rate=0.0, solver="adam"
+    )
     renormalised.__dict__.update({k: v for k, v in warm.__dict__.items() if k.endswith("_")})
     renormalised.fit(X2, y2)  # new input range, weights re-expressed, no learning
     np.testing.assert_allclose(renormalised.member_proba(X2), before, atol=1e-4)
     warm.fit(X2, y2)
     assert warm.n_iter_ <= 50  # continued: no fresh 400-step fit
     assert any(not torch.equal(a, b) for a, b in zip(first, warm.params_, strict=True))
-    cold = MLPEnsemble(n_members=3, max_iter=400, seed=2).fit(X, y)
+    cold = MLPEnsemble(n_members=3, max_iter=400, seed=2, solver="adam").fit(X, y)
     assert cold.fit(X2, y2).n_iter_ > 50  # the default refits from scratch
 
 
@@ -247,9 +258,11 @@ def test_members_that_never_train_are_dropped_not_fatal(caplog: pytest.LogCaptur
 
 def test_failed_members_are_retrained_with_fresh_weights() -> None:
     X, y = _data()
-    # 30 steps from N(0, 1) weights rarely reach a loss of 0.3: some members need retries
-    clf = MLPEnsemble(n_members=10, max_iter=30, fail_loss=0.3, max_tries=5, seed=0).fit(X, y)
-    once = MLPEnsemble(n_members=10, max_iter=30, fail_loss=np.inf, max_tries=1, seed=0).fit(X, y)
+    # 30 Adam steps from N(0, 1) weights rarely reach a loss of 0.3: some members need
+    # retries (L-BFGS gets there in fewer, so Adam makes the failures to retry)
+    kw: dict[str, Any] = {"n_members": 10, "max_iter": 30, "seed": 0, "solver": "adam"}
+    clf = MLPEnsemble(fail_loss=0.3, max_tries=5, **kw).fit(X, y)
+    once = MLPEnsemble(fail_loss=np.inf, max_tries=1, **kw).fit(X, y)
     assert clf.train_loss_.max() <= 0.3 or len(clf.train_loss_) < 10
     assert clf.train_loss_.mean() < once.train_loss_.mean()
 

@@ -25,7 +25,12 @@ from apl.learning.dataset import (
     train_classifiers,
 )
 from apl.learning.operator_learning import Segment, equal_up_to_renaming, learn_operators
-from apl.learning.sampler_learning import GaussianSampler, fit_sampler, learn_samplers
+from apl.learning.sampler_learning import (
+    GaussianSampler,
+    SamplerMemory,
+    fit_sampler,
+    learn_samplers,
+)
 from apl.operators import Operator
 from apl.planning.bilevel import BilevelPlanner
 from apl.registry import Registry
@@ -299,17 +304,20 @@ def test_unchanged_data_reuses_the_last_fits(domain: PickPlace1D, demos: list[Tr
         same = first[pred].classifier is second[pred].classifier
         assert same == (pred != COVERS)
     partitions = learn_operators(demos, domain.predicates, domain.expert_interpretation())
-    samplers: FitCache[GaussianSampler] = FitCache()
+    samplers = SamplerMemory()
     cached = learn_samplers(partitions, SEED, 50, samplers)
     samplers.rotate()
     again = learn_samplers(partitions, SEED, 50, samplers)
+    assert samplers.hits == len([op for op in again if op.sampler is not None])
     assert all(a.sampler is b.sampler for a, b in zip(cached, again, strict=True))
     fresh = learn_samplers(partitions, SEED, 50)
     seg = partitions[0].segments[0]
-    assert fresh[0].sampler is not None and cached[0].sampler is not None
+    fresh_sampler, cached_sampler = fresh[0].sampler, cached[0].sampler
+    assert isinstance(fresh_sampler, GaussianSampler)
+    assert isinstance(cached_sampler, GaussianSampler)
     np.testing.assert_array_equal(
-        fresh[0].sampler.distribution(seg.transition.state, seg.objects),
-        cached[0].sampler.distribution(seg.transition.state, seg.objects),
+        fresh_sampler.distribution(seg.transition.state, seg.objects),
+        cached_sampler.distribution(seg.transition.state, seg.objects),
     )
 
 

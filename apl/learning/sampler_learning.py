@@ -29,20 +29,24 @@ mapped back and clipped to the controller's bounds. Everything a sampler needs i
 
 from __future__ import annotations
 
+import copy
 import itertools
 import logging
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
 
 from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS
-from apl.learning.cache import FitCache, digest
+from apl.learning.cache import digest
 from apl.learning.dataset import column_scaling, derived_seed
 from apl.learning.operator_learning import Partition
 from apl.learning.threads import single_thread
 from apl.operators import Operator
-from apl.structs import Array, Controller, Object, State
+from apl.structs import Array, Controller, LiftedAtom, Object, State
 
 log = logging.getLogger(__name__)
 
@@ -76,11 +80,17 @@ class GaussianSampler:
     """A learned sampler: the :class:`~apl.operators.Sampler` protocol over a Gaussian MLP."""
 
     def __init__(
-        self, net: torch.nn.Sequential, stats: dict[str, torch.Tensor], controller: Controller
+        self,
+        net: torch.nn.Sequential,
+        stats: dict[str, torch.Tensor],
+        controller: Controller,
+        train_nll: float = float("nan"),
     ) -> None:
         self.net = net
         self.stats = stats
         self.controller = controller
+        #: mean Gaussian NLL on the training data at the end of the fit (standardised units)
+        self.train_nll = train_nll
         # numpy copies for inference: refinement asks for one sample at a time, and for a
         # single row numpy's matmuls cost a fraction of torch's per-call overhead
         self._layers = [
@@ -156,19 +166,85 @@ def fit_sampler(
     """
     if restarts < 1 or n_iter < 1:
         raise ValueError("restarts and n_iter must be at least 1")
-    x_shift, x_scale = _spread(X)
-    y_shift, y_scale = _spread(Y)
-    Xt = (torch.as_tensor(X, dtype=torch.float32) - x_shift) / x_scale
-    Yt = (torch.as_tensor(Y, dtype=torch.float32) - y_shift) / y_scale
+    stats = _stats(X, Y)
     seeds = [seed, *np.random.SeedSequence(seed).generate_state(restarts - 1).tolist()]
     nets = []
     with torch.random.fork_rng(devices=[]):  # seeded initialisation, global RNG untouched
         for s in seeds:
             torch.manual_seed(s)
             nets.append(_network(X.shape[1], hidden, Y.shape[1]))
-    params = _stack(nets)
+    return _train(_stack(nets), nets, stats, X, Y, controller, n_iter, learning_rate)
+
+
+#: Adam's learning rate in a warm-started sampler fit (see :func:`continue_sampler`)
+WARM_LEARNING_RATE = 1e-4
+
+
+def continue_sampler(
+    previous: GaussianSampler,
+    X: np.ndarray,
+    Y: np.ndarray,
+    n_iter: int,
+    learning_rate: float = WARM_LEARNING_RATE,
+) -> GaussianSampler:
+    """``previous`` trained ``n_iter`` more Adam steps on new data X, Y (a warm start).
+
+    The learning rate is a tenth of a fresh fit's: Adam's first steps move every weight by
+    about the learning rate whatever its gradient, which from a fitted network is a jump
+    away from the optimum (on PickPlace1D's demonstrations, 250 steps at 1e-3 ended 0.17
+    nats above a fresh fit, at 1e-4 within 0.06, or below it).
+
+    The new data's ranges renormalise inputs and targets, so the network is first
+    rewritten to compute exactly the distribution it did: the first layer absorbs the
+    inputs' new shift and scale, the mean's outputs and the log-variance's biases the
+    targets' (up to the log-variance's clamp). Adam starts with fresh moments.
+    """
+    stats = _stats(X, Y)
+    old = previous.stats
+    r = stats["x_scale"] / old["x_scale"]
+    c = (stats["x_shift"] - old["x_shift"]) / old["x_scale"]
+    q = old["y_scale"] / stats["y_scale"]
+    m = (old["y_shift"] - stats["y_shift"]) / stats["y_scale"]
+    params = [p.detach().clone() for p in _stack([previous.net])]
+    first_w, first_b = params[0], params[1]
+    params[1] = first_b + (c @ first_w[0])[None, None, :]
+    params[0] = r[None, :, None] * first_w
+    p = q.shape[0]
+    last_w, last_b = params[-2], params[-1]
+    scale_out = torch.cat([q, torch.ones_like(q)])
+    shift_out = torch.cat([m, 2.0 * torch.log(q)])
+    last_b = last_b.clone()
+    last_b[..., :p] *= q
+    params[-2] = last_w * scale_out
+    params[-1] = last_b + shift_out
+    for t in params:
+        t.requires_grad_(True)
+    net = copy.deepcopy(previous.net)
+    return _train(params, [net], stats, X, Y, previous.controller, n_iter, learning_rate)
+
+
+def _stats(X: np.ndarray, Y: np.ndarray) -> dict[str, torch.Tensor]:
+    x_shift, x_scale = _spread(X)
+    y_shift, y_scale = _spread(Y)
+    return {"x_shift": x_shift, "x_scale": x_scale, "y_shift": y_shift, "y_scale": y_scale}
+
+
+def _train(
+    params: list[torch.Tensor],
+    nets: Sequence[torch.nn.Sequential],
+    stats: dict[str, torch.Tensor],
+    X: np.ndarray,
+    Y: np.ndarray,
+    controller: Controller,
+    n_iter: int,
+    learning_rate: float,
+) -> GaussianSampler:
+    """Adam on the stacked networks ``params`` (one per net); the best one as a sampler."""
+    k = len(nets)
+    Xt = (torch.as_tensor(X, dtype=torch.float32) - stats["x_shift"]) / stats["x_scale"]
+    Yt = (torch.as_tensor(Y, dtype=torch.float32) - stats["y_shift"]) / stats["y_scale"]
     opt = torch.optim.Adam(params, lr=learning_rate, fused=True)
-    Xs, Ys = Xt.expand(restarts, *Xt.shape), Yt.expand(restarts, *Yt.shape)
+    Xs, Ys = Xt.expand(k, *Xt.shape), Yt.expand(k, *Yt.shape)
     with single_thread():
         for _ in range(n_iter):
             opt.zero_grad(set_to_none=True)
@@ -183,8 +259,7 @@ def fit_sampler(
         for linear, weight, bias in zip(_linears(net), params[::2], params[1::2], strict=True):
             linear.weight.copy_(weight[best].T)
             linear.bias.copy_(bias[best, 0])
-    stats = {"x_shift": x_shift, "x_scale": x_scale, "y_shift": y_shift, "y_scale": y_scale}
-    return GaussianSampler(net.eval(), stats, controller)
+    return GaussianSampler(net.eval(), stats, controller, float(final[best]))
 
 
 def _stack(nets: Sequence[torch.nn.Sequential]) -> list[torch.Tensor]:
@@ -211,19 +286,119 @@ def _nll(params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor) -> to
     return (0.5 * (log_var + (Y - mean) ** 2 * torch.exp(-log_var))).mean(dim=(1, 2))
 
 
+def signature(op: Operator) -> str:
+    """What identifies an operator across retrainings: its controller, parameters,
+    preconditions and effects. Not its name: names follow the order in which operators
+    first appear in the data, so one operator's name can move to another's."""
+
+    def atoms(group: frozenset[LiftedAtom]) -> str:
+        return ",".join(sorted(f"{a.predicate.name}({' '.join(v.name for v in a.variables)})"
+                               for a in group))  # fmt: skip
+
+    params = " ".join(f"{v.name}:{v.type.name}" for v in op.parameters)
+    args = " ".join(v.name for v in op.controller_args)
+    return (
+        f"{op.controller.name}({args})|{params}|pre:{atoms(op.preconditions)}"
+        f"|add:{atoms(op.add_effects)}|del:{atoms(op.delete_effects)}"
+    )
+
+
+@dataclass(frozen=True)
+class SamplerFit:
+    """A fitted sampler, the digest of what it was fitted to, and how it was made."""
+
+    key: str
+    sampler: GaussianSampler
+    #: the NLL of the last fit from scratch in this line of warm starts: a warm fit whose
+    #: NLL exceeds it by more than ``WARM_MARGIN`` is replaced by a fit from scratch
+    fresh_nll: float
+
+
+#: nats by which a warm fit's training NLL may exceed the last fresh fit's before the
+#: warm fit is thrown away and the sampler fitted from scratch
+WARM_MARGIN = 0.1
+
+
+class SamplerMemory:
+    """The last retraining's sampler per operator signature: reused when its data did not
+    change, continued (warm-started) when it did, dropped when the operator is gone.
+
+    Unlike a classifier, a warm-started sampler depends on the history of fits, not on the
+    data alone; so the memory is saved in the run's checkpoint (:meth:`to_json`), and a
+    resumed run, or ``apl plan --run``, continues from exactly the samplers the run had.
+    """
+
+    def __init__(self) -> None:
+        self._kept: dict[str, SamplerFit] = {}
+        self._used: dict[str, SamplerFit] = {}
+        self.hits = 0  # data unchanged: the same sampler
+        self.warm = 0  # continued from the previous fit
+        self.fresh = 0  # fitted from scratch
+
+    def get(self, sig: str) -> SamplerFit | None:
+        return self._used.get(sig) or self._kept.get(sig)
+
+    def put(self, sig: str, fit: SamplerFit) -> None:
+        self._used[sig] = fit
+
+    def rotate(self) -> None:
+        """Keep only the fits used since the last rotation."""
+        self._kept, self._used = self._used, {}
+
+    def to_json(self) -> dict[str, Any]:
+        """The kept fits as plain JSON: weights as lists of numbers (exact for float32)."""
+        return {
+            sig: {
+                "key": fit.key,
+                "fresh_nll": fit.fresh_nll,
+                "train_nll": fit.sampler.train_nll,
+                "controller": fit.sampler.controller.name,
+                "tensors": {
+                    name: {"shape": list(t.shape), "values": t.reshape(-1).tolist()}
+                    for name, t in fit.sampler.state_dict().items()
+                },
+            }
+            for sig, fit in sorted(self._kept.items())
+        }
+
+    @classmethod
+    def from_json(
+        cls, data: dict[str, Any], controllers: Mapping[str, Controller]
+    ) -> SamplerMemory:
+        """Rebuild a memory from :meth:`to_json`'s output; raises ValueError, KeyError or
+        TypeError on data that is not such output."""
+        memory = cls()
+        for sig, entry in data.items():
+            tensors = {
+                name: torch.tensor(t["values"], dtype=torch.float32).reshape(t["shape"])
+                for name, t in entry["tensors"].items()
+            }
+            sampler = GaussianSampler.from_state_dict(tensors, controllers[entry["controller"]])
+            sampler.train_nll = float(entry["train_nll"])
+            memory._kept[str(sig)] = SamplerFit(
+                str(entry["key"]), sampler, float(entry["fresh_nll"])
+            )
+        return memory
+
+
 def learn_samplers(
     partitions: Sequence[Partition],
     seed: int,
     n_iter: int = SAMPLER_ITERATIONS,
-    cache: FitCache[GaussianSampler] | None = None,
+    memory: SamplerMemory | None = None,
     restarts: int = SAMPLER_RESTARTS,
+    warm_iter: int = 0,
 ) -> list[Operator]:
     """Each partition's operator with a sampler fitted to its transitions.
 
     A controller without continuous parameters needs no sampler (None). Each operator's
-    seed comes from ``seed`` and its name, so adding an operator changes no other sampler.
-    With ``cache``, a partition whose data, controller and seed are those of a cached fit
-    gets that sampler back: fitting is deterministic, so it is the sampler a refit gives.
+    seed comes from ``seed`` and its signature, so adding an operator changes no other
+    sampler. With ``memory``, an operator whose signature, data and settings are those of
+    the remembered fit gets that sampler back (fitting is deterministic, so it is the
+    sampler a refit gives); and with ``warm_iter`` > 0, one whose data changed continues
+    from the remembered fit for ``warm_iter`` Adam steps instead of ``restarts`` fits of
+    ``n_iter`` steps from scratch, unless its NLL then exceeds the last fresh fit's by more
+    than ``WARM_MARGIN`` (docs/performance.md has the measurements).
     """
     operators = []
     for part in partitions:
@@ -233,17 +408,20 @@ def learn_samplers(
             continue
         X = np.stack([s.transition.state.vec(s.objects) for s in part.segments])
         Y = np.array([s.transition.action.params for s in part.segments], dtype=np.float64)
-        op_seed = derived_seed(seed, op.name)
-
-        def fit(
-            X: np.ndarray = X, Y: np.ndarray = Y, c: Controller = op.controller, s: int = op_seed
-        ) -> GaussianSampler:
-            return fit_sampler(X, Y, c, s, n_iter, restarts)
-
-        if cache is None:
-            sampler = fit()
+        sig = signature(op)
+        op_seed = derived_seed(seed, sig)
+        key = digest(sig, op_seed, n_iter, restarts, warm_iter, X, Y)
+        last = memory.get(sig) if memory is not None else None
+        if last is not None and last.key == key:
+            fit = last
+            if memory is not None:
+                memory.hits += 1
         else:
-            sampler = cache.get(digest(op.controller.name, op_seed, n_iter, restarts, X, Y), fit)
+            fit = _fit(X, Y, op.controller, op_seed, n_iter, restarts, warm_iter, last, memory)
+            fit = SamplerFit(key, fit.sampler, fit.fresh_nll)
+        if memory is not None:
+            memory.put(sig, fit)
+        sampler = fit.sampler
         if not _finite(sampler):  # NaN or inf in the data: the fit learned nothing usable
             log.warning(
                 "operator %s: no sampler could be learned from its %d transitions (the fit "
@@ -254,6 +432,35 @@ def learn_samplers(
             continue
         operators.append(op.with_sampler(sampler))
     return operators
+
+
+def _fit(
+    X: np.ndarray,
+    Y: np.ndarray,
+    controller: Controller,
+    seed: int,
+    n_iter: int,
+    restarts: int,
+    warm_iter: int,
+    last: SamplerFit | None,
+    memory: SamplerMemory | None,
+) -> SamplerFit:
+    """A warm fit from ``last`` where allowed and good enough, else a fit from scratch."""
+    if last is not None and warm_iter > 0 and _finite(last.sampler):
+        warm = continue_sampler(last.sampler, X, Y, warm_iter)
+        if math.isfinite(warm.train_nll) and warm.train_nll <= last.fresh_nll + WARM_MARGIN:
+            if memory is not None:
+                memory.warm += 1
+            return SamplerFit("", warm, last.fresh_nll)
+        log.debug(
+            "sampler for %s: warm fit NLL %.3f exceeds the last fresh fit's %.3f by more than "
+            "%.2f; fitting from scratch", controller.name, warm.train_nll, last.fresh_nll,
+            WARM_MARGIN,
+        )  # fmt: skip
+    if memory is not None:
+        memory.fresh += 1
+    sampler = fit_sampler(X, Y, controller, seed, n_iter, restarts)
+    return SamplerFit("", sampler, sampler.train_nll)
 
 
 def _finite(sampler: GaussianSampler) -> bool:

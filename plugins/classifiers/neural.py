@@ -54,11 +54,15 @@ from numpy.typing import NDArray
 
 from apl.learning.classifier import FloatArray
 from apl.learning.dataset import column_scaling
+from apl.learning.lbfgs import minimize
 from apl.learning.threads import single_thread
 
 log = logging.getLogger(__name__)
 
 Params = list[torch.Tensor]
+
+#: the optimisers ``MLPEnsemble(solver=...)`` accepts
+SOLVERS = ("lbfgs", "adam")
 
 #: training steps between two looks at the members' losses (see MLPEnsemble._train)
 _CHECK_EVERY = 50
@@ -115,6 +119,8 @@ class MLPEnsemble:
         batch_rows: int = 10_000,
         warm_start: bool = False,
         warm_iter: int = 1000,
+        solver: str = "lbfgs",
+        history: int = 10,
         common_per_rare: float | None = 3.0,
         min_scale: float = 1.0,
         seed: int = 0,
@@ -131,6 +137,8 @@ class MLPEnsemble:
         self.batch_rows = batch_rows
         self.warm_start = warm_start
         self.warm_iter = warm_iter
+        self.solver = solver
+        self.history = history
         self.common_per_rare = common_per_rare
         self.min_scale = min_scale
         self.seed = seed
@@ -143,6 +151,10 @@ class MLPEnsemble:
         """
         if min(self.n_members, self.max_tries, self.max_iter, self.warm_iter) < 1:
             raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        if self.history < 1:
+            raise ValueError(f"history must be at least 1, got {self.history}")
         if self.common_per_rare is not None and not self.common_per_rare > 0:
             raise ValueError(f"common_per_rare must be > 0 or None, got {self.common_per_rare}")
         X = np.asarray(X, dtype=np.float64)
@@ -325,6 +337,44 @@ class MLPEnsemble:
         )
 
     def _train(
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
+    ) -> tuple[Params, int]:
+        """Train stacked members with the chosen solver; their weights and the steps taken."""
+        if self.solver == "lbfgs":
+            return self._train_lbfgs(params, X, y, max_iter)
+        return self._train_adam(params, X, y, max_iter)
+
+    def _train_lbfgs(
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
+    ) -> tuple[Params, int]:
+        """Per-member L-BFGS (:mod:`apl.learning.lbfgs`): each member its own curvature
+        memory and line search, all evaluated in one batched pass; a member stops once its
+        loss on every one of its rows is below ``tol``, or after ``max_iter`` iterations."""
+        shapes = [p.shape[1:] for p in params]
+        sizes = [s.numel() for s in shapes]
+        flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1)
+
+        def objective(
+            x: torch.Tensor, idx: torch.Tensor
+        ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            x = x.detach().requires_grad_(True)
+            parts = [
+                part.reshape(-1, *shape)
+                for part, shape in zip(x.split(sizes, dim=1), shapes, strict=True)
+            ]
+            rows = self._row_losses(parts, X[idx], y[idx])
+            loss = rows.mean(dim=1)
+            (grad,) = torch.autograd.grad(loss.sum(), x)
+            return loss.detach(), grad, rows.detach().amax(dim=1) < self.tol
+
+        result = minimize(objective, flat, max_iter=max_iter, history=self.history)
+        trained = [
+            part.reshape(-1, *shape).contiguous()
+            for part, shape in zip(result.x.split(sizes, dim=1), shapes, strict=True)
+        ]
+        return trained, int(result.iterations.max())
+
+    def _train_adam(
         self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
     ) -> tuple[Params, int]:
         """Full-batch Adam until ``max_iter`` steps, until every member's loss on every

@@ -1,0 +1,157 @@
+"""How models are fitted: the ensemble's per-member L-BFGS, and warm-started samplers."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from apl.domains.pickplace1d import PickPlace1D
+from apl.learner import demonstrations
+from apl.learning.dataset import Transition
+from apl.learning.lbfgs import minimize
+from apl.learning.operator_learning import learn_operators
+from apl.learning.sampler_learning import (
+    GaussianSampler,
+    SamplerMemory,
+    continue_sampler,
+    fit_sampler,
+    learn_samplers,
+    signature,
+)
+from apl.plugins.classifiers.neural import MLPEnsemble
+
+SEED = 0
+
+
+@pytest.fixture(scope="module")
+def domain() -> PickPlace1D:
+    return PickPlace1D()
+
+
+@pytest.fixture(scope="module")
+def demos(domain: PickPlace1D) -> list[Transition]:
+    return demonstrations(domain, 50, SEED)
+
+
+def _covers_atoms(domain: PickPlace1D, tasks: int, split: str) -> tuple[np.ndarray, np.ndarray]:
+    """Every Covers atom of the states the demonstrations pass through, with its label."""
+    from apl.abstraction import groundings
+    from apl.domains.pickplace1d.world import COVERS
+
+    covers = domain.expert_interpretation()[COVERS]
+    X: list[np.ndarray] = []
+    y: list[bool] = []
+    for task in domain.sample_tasks(split, tasks, SEED):
+        state = task.init
+        for action in [None, *domain.demonstrate(task)]:
+            if action is not None:
+                state = domain.simulate(state, action)
+            combos = groundings(COVERS, state.objects)
+            X += [state.vec(c) for c in combos]
+            y += covers(state, combos).tolist()
+    return np.stack(X), np.array(y, dtype=np.int64)
+
+
+def test_lbfgs_minimises_independent_problems_each_to_its_own_optimum() -> None:
+    """k quadratics of very different curvature, solved together: each reaches its own
+    minimum, and one problem's conditioning does not slow or spoil another's."""
+    scales = torch.tensor([1.0, 100.0, 1e4])
+    targets = torch.tensor([[1.0, -2.0], [3.0, 0.5], [-1.0, 4.0]])
+
+    def objective(x: torch.Tensor, idx: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        diff = x - targets[idx]
+        weights = torch.stack([torch.ones_like(scales[idx]), scales[idx]], dim=1)
+        loss = 0.5 * (weights * diff**2).sum(dim=1)
+        return loss, weights * diff, loss < 1e-12
+
+    result = minimize(objective, torch.zeros(3, 2, dtype=torch.float64), max_iter=200)
+    assert bool(result.done.all())
+    torch.testing.assert_close(result.x, targets.double(), atol=1e-5, rtol=0)
+    alone = minimize(
+        lambda x, i: objective(x, i + 2), torch.zeros(1, 2, dtype=torch.float64), max_iter=200
+    )
+    assert int(result.iterations[2]) == int(alone.iterations[0])
+
+
+def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPlace1D) -> None:
+    """The default solver meets the ensemble's per-row tolerance for every member (Adam at
+    its 4,000-step cap mostly does not), and agrees with the expert on held-out atoms,
+    measured where errors are: balanced accuracy, the true atoms being rare."""
+    X, y = _covers_atoms(domain, 40, "demo")
+    Xt, yt = _covers_atoms(domain, 50, "test")
+    clf = MLPEnsemble(seed=SEED).fit(X, y)
+    assert clf.solver == "lbfgs"
+    assert len(clf.train_loss_) == clf.n_members  # no member dropped
+    # each member's own training rows (all true atoms, and its own draw of false ones)
+    Xs, ys = clf._rows(
+        [SEED + i for i in range(clf.n_members)],
+        clf._tensor(X),
+        torch.as_tensor(y, dtype=torch.float32),
+    )
+    for member, (rows, labels) in enumerate(zip(Xs.numpy(), ys.numpy(), strict=True)):
+        p = clf.member_proba(rows * clf.scale_ + clf.low_)[member]
+        loss = -np.log(np.where(labels > 0.5, p, 1.0 - p))
+        assert loss.max() < clf.tol, f"member {member}"
+    assert clf.n_iter_ < clf.max_iter
+    predicted = clf.predict_proba(Xt)[:, 1] > 0.5
+    positive = yt.astype(bool)
+    balanced = 0.5 * (predicted[positive].mean() + (~predicted[~positive]).mean())
+    assert positive.sum() >= 30 and balanced > 0.95
+
+
+def test_a_warm_start_first_computes_the_previous_sampler_exactly(
+    domain: PickPlace1D, demos: list[Transition]
+) -> None:
+    """Continuing a sampler on data with new ranges re-expresses its network for the new
+    normalisation: with zero learning it gives the distribution it gave before."""
+    part = max(
+        learn_operators(demos, domain.predicates, domain.expert_interpretation()),
+        key=lambda p: len(p.segments),
+    )
+    X = np.stack([s.transition.state.vec(s.objects) for s in part.segments])
+    Y = np.array([s.transition.action.params for s in part.segments])
+    half = len(X) // 2
+    first = fit_sampler(X[:half], Y[:half], part.operator.controller, SEED, n_iter=200)
+    same = continue_sampler(first, X, Y, n_iter=1, learning_rate=0.0)
+    assert not torch.equal(same.stats["x_scale"], first.stats["x_scale"]) or not torch.equal(
+        same.stats["x_shift"], first.stats["x_shift"]
+    )
+    for seg in part.segments:
+        before = first.distribution(seg.transition.state, seg.objects)
+        after = same.distribution(seg.transition.state, seg.objects)
+        np.testing.assert_allclose(after, before, rtol=1e-4, atol=1e-5)
+    moved = continue_sampler(first, X, Y, n_iter=200)
+    assert moved.train_nll < same.train_nll  # and then it learns from the new rows
+
+
+def test_samplers_continue_by_signature_and_survive_a_json_round_trip(
+    domain: PickPlace1D, demos: list[Transition]
+) -> None:
+    """New data for an operator continues its last fit (found by signature, not by name);
+    the memory written to a checkpoint and read back gives the same samplers."""
+    expert = domain.expert_interpretation()
+    memory = SamplerMemory()
+    early = learn_operators(demos[:60], domain.predicates, expert, 5)
+    learn_samplers(early, SEED, 100, memory, restarts=2, warm_iter=20)
+    assert memory.fresh == sum(op.controller.param_dim > 0 for op in (p.operator for p in early))
+    memory.rotate()
+    later = learn_operators(demos, domain.predicates, expert, 5)
+    assert {signature(p.operator) for p in early} <= {signature(p.operator) for p in later}
+    fresh_before = memory.fresh
+    operators = learn_samplers(later, SEED, 100, memory, restarts=2, warm_iter=20)
+    assert memory.warm >= 1 and memory.warm + (memory.fresh - fresh_before) == len(later)
+    memory.rotate()
+    controllers = {c.name: c for c in domain.controllers}
+    restored = SamplerMemory.from_json(json.loads(json.dumps(memory.to_json())), controllers)
+    again = learn_samplers(later, SEED, 100, restored, restarts=2, warm_iter=20)
+    assert restored.hits == len(later) and restored.warm == restored.fresh == 0
+    for part, a, b in zip(later, operators, again, strict=True):
+        assert isinstance(a.sampler, GaussianSampler) and isinstance(b.sampler, GaussianSampler)
+        seg = part.segments[-1]
+        np.testing.assert_array_equal(
+            a.sampler.distribution(seg.transition.state, seg.objects),
+            b.sampler.distribution(seg.transition.state, seg.objects),
+        )
