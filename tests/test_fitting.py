@@ -61,7 +61,9 @@ def test_lbfgs_minimises_independent_problems_each_to_its_own_optimum() -> None:
     scales = torch.tensor([1.0, 100.0, 1e4])
     targets = torch.tensor([[1.0, -2.0], [3.0, 0.5], [-1.0, 4.0]])
 
-    def objective(x: torch.Tensor, idx: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    def objective(
+        x: torch.Tensor, idx: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         diff = x - targets[idx]
         weights = torch.stack([torch.ones_like(scales[idx]), scales[idx]], dim=1)
         loss = 0.5 * (weights * diff**2).sum(dim=1)
