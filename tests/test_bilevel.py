@@ -25,7 +25,11 @@ def oracle(domain: PickPlace1D, planner: object, **config: float) -> BilevelPlan
     return oracle_planner(domain, planner, BilevelConfig(**config))  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("planner_name", ["pyperplan", "fast-downward", "symk"])
+# SymK (about a minute) in the slow tier: it returns several plans, as pyperplan does, and
+# tests/test_planners.py checks it on its own; Fast Downward is the single-plan path
+@pytest.mark.parametrize(
+    "planner_name", ["pyperplan", "fast-downward", pytest.param("symk", marks=pytest.mark.slow)]
+)
 def test_reference_abstractions_solve_49_of_50_with_valid_plans(planner_name: str) -> None:
     domain = PickPlace1D()
     bilevel = oracle(domain, REGISTRY.create("planners", planner_name))

@@ -172,6 +172,7 @@ def _kill_resume_compare(folder: Path, reference: Reference, n: int, seed: int) 
     return kills
 
 
+@pytest.mark.slow  # about 2 minutes; the default tier keeps the pinned kills below
 def test_ten_kills_each_resume_to_the_uninterrupted_run(
     reference: Reference, tmp_path: Path
 ) -> None:

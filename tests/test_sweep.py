@@ -6,7 +6,8 @@ one worker is SIGKILLed while its run is between checkpoints. Every run must sti
 the killed one resumed by the other worker, and each must equal the same run made alone,
 in this process, without Dask. Then the sweep is run again on a local cluster, with a
 domain that fails: the finished runs are skipped and the failures reported. Every
-process started here is killed by a finalizer, whatever the test's outcome.
+process started here is killed by a finalizer, whatever the test's outcome. The tests on
+the cluster take about 2 minutes together and are in the slow tier (``pytest -m slow``).
 """
 
 from __future__ import annotations
@@ -202,6 +203,7 @@ def swept(
     return {"out": out, "killed": killed, "alone": alone}
 
 
+@pytest.mark.slow
 def test_a_killed_worker_s_run_resumes_and_every_run_equals_its_run_alone(
     swept: dict[str, Any],
 ) -> None:
@@ -223,6 +225,7 @@ def test_a_killed_worker_s_run_resumes_and_every_run_equals_its_run_alone(
                 np.testing.assert_array_equal(value, theirs[name][key], err_msg=f"{name} {key}")
 
 
+@pytest.mark.slow
 def test_a_run_stops_at_its_checkpoint_when_its_sweep_stops(
     procs: Processes, scheduler: str, swept: dict[str, Any], tiny_config: Path, tmp_path: Path
 ) -> None:
@@ -257,6 +260,7 @@ def test_a_run_stops_at_its_checkpoint_when_its_sweep_stops(
     assert metrics_without_wall(checkpoint.parent) == metrics_without_wall(reference)
 
 
+@pytest.mark.slow
 def test_rerun_skips_finished_runs_and_reports_failures(
     swept: dict[str, Any], tiny_config: Path, tmp_path: Path
 ) -> None:
@@ -282,6 +286,7 @@ def test_rerun_skips_finished_runs_and_reports_failures(
     assert "failed broken/main/seed0: RuntimeError" in result.stderr
 
 
+@pytest.mark.slow
 def test_report_on_the_sweep_writes_every_figure(
     swept: dict[str, Any], tiny_config: Path, tmp_path: Path
 ) -> None:
