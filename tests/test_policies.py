@@ -102,8 +102,8 @@ def hand_empty_state() -> State:
 
 
 def binomial_bound(n: int, p: float, sds: float = 5.0) -> float:
-    """How far a Binomial(n, p) count strays from n p at most, but with odds of about
-    one in 3.5 million (5 standard deviations)."""
+    """How far a Binomial(n, p) count may stray from n p: 5 standard deviations, which a
+    correct policy exceeds about once in 1.7 million draws of its seed (both sides)."""
     return sds * math.sqrt(n * p * (1 - p))
 
 
