@@ -41,7 +41,7 @@ import numpy as np
 from apl.domain import Domain
 from apl.explore.explorers import Models
 from apl.io import atomic_write_bytes
-from apl.learning.dataset import binary_entropy
+from apl.learning.dataset import binary_entropy, relational_features
 from apl.structs import GroundAtom, Predicate, State
 
 POSE = "pose"
@@ -84,9 +84,10 @@ def _grid(predicate: Predicate, models: Models, domain: Domain, resolution: int)
     col_y = first.dim + second.feature_index(POSE)
     poses = np.linspace(0.0, 1.0, resolution)
     grid_y, grid_x = np.meshgrid(poses, poses, indexing="ij")
-    rows = np.tile(X[0], (grid_x.size, 1))
-    rows[:, col_x] = grid_x.ravel()
-    rows[:, col_y] = grid_y.ravel()
+    plain = np.tile(X[0, : first.dim + second.dim], (grid_x.size, 1))
+    plain[:, col_x] = grid_x.ravel()
+    plain[:, col_y] = grid_y.ravel()
+    rows = relational_features(plain, predicate.types)  # what the classifier takes
     classifier = models.interpretation[predicate].classifier
     mean = np.asarray(classifier.predict_proba(rows))[:, 1]
     reference = next(ex for ex in models.dataset if ex.atom.predicate == predicate)
@@ -95,7 +96,7 @@ def _grid(predicate: Predicate, models: Models, domain: Domain, resolution: int)
         "y": poses,
         "mean": mean.reshape(grid_x.shape).astype(np.float32),
         "entropy": binary_entropy(mean).reshape(grid_x.shape).astype(np.float32),
-        "expert": _expert(reference.atom, rows, first.dim, domain).reshape(grid_x.shape),
+        "expert": _expert(reference.atom, plain, first.dim, domain).reshape(grid_x.shape),
         "points": X[:, [col_x, col_y]],
         "labels": y,
         "predicate": np.array(predicate.name),

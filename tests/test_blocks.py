@@ -17,12 +17,19 @@ from apl.abstraction import Interpretation, abstract, all_ground_atoms
 from apl.domain import Domain
 from apl.domains.blocks import Blocks
 from apl.domains.blocks.world import ROBOT_OBJ, SYMBOLS
-from apl.domains.pybullet_world.tabletop import BLOCK
+from apl.domains.pybullet_world.tabletop import BLOCK, ON
 from apl.domains.two_rooms import TwoRooms
 from apl.explore.explorers import random_action
 from apl.learner import demonstrations
 from apl.learning.classifier import classifier_factory
-from apl.learning.dataset import AtomDataset, Transition, train_classifiers
+from apl.learning.dataset import (
+    AtomDataset,
+    Transition,
+    features,
+    input_width,
+    relational_features,
+    train_classifiers,
+)
 from apl.learning.operator_learning import equal_up_to_renaming, learn_operators
 from apl.planning.bilevel import BilevelPlanner
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
@@ -159,3 +166,70 @@ def test_the_expert_plugin_is_the_expert(blocks: Blocks) -> None:
 def _false_atom(pred: Predicate, state: State, expert: Interpretation) -> GroundAtom:
     true = abstract(state, [pred], expert)
     return next(a for a in all_ground_atoms([pred], state.objects) if a not in true)
+
+
+def _scene_states(domain: Domain, split: str, n: int) -> list[State]:
+    """The initial states of the first ``n`` tasks of ``split`` and every state the
+    demonstrator passes through on them."""
+    states = []
+    for task in domain.sample_tasks(split, n, SEED):
+        state = task.init
+        states.append(state)
+        for action in domain.demonstrate(task):
+            state = domain.simulate(state, action)
+            states.append(state)
+    return states
+
+
+def test_relational_columns_are_the_argument_differences(blocks: Blocks) -> None:
+    """A classifier's input for two arguments of one type ends with the first one's
+    features minus the second's; arguments of different types get no such columns."""
+    state = blocks.sample_tasks("explore", 1, SEED)[0].init
+    a, b = state.objects_of(BLOCK)[:2]
+    row = features(state, [(a, b)])[0]
+    np.testing.assert_array_equal(row, np.concatenate([state[a], state[b], state[a] - state[b]]))
+    assert input_width(ON.types) == row.size == 15
+    data = AtomDataset()
+    data.add(state, ON(a, b), False)
+    data.add(state, SYMBOLS.holding(ROBOT_OBJ, a), False)
+    np.testing.assert_array_equal(data.xy(ON)[0], row[None])
+    holding = data.xy(SYMBOLS.holding)[0]
+    assert holding.shape == (1, input_width(SYMBOLS.holding.types)) == (1, 9)
+    np.testing.assert_array_equal(relational_features(holding, SYMBOLS.holding.types), holding)
+
+
+def test_predicates_learned_on_small_scenes_hold_on_large_ones(blocks: Blocks) -> None:
+    """The default classifiers, trained on the expert's label of every atom of the states
+    of 20 demonstrations (3-4 blocks), agree with the expert on the states of 20
+    evaluation tasks' demonstrations (5-6 blocks, 224 states, 5,720 ``On`` atoms).
+
+    Measured (bench/on_generalisation.py --label-all 20): the ensemble with the old
+    inputs (plain features, columns below range 1 not stretched, each member 3 negatives
+    per positive) got 142 ``On`` atoms wrong, in 81 of the 224 states, all false
+    positives; with the relational columns, min-max scaling and every row, 1 atom in 1
+    state (seeds 1 and 2 of the tasks, without relational columns: 4 and 1). The bars
+    leave room: at most 1 in 500 ``On`` atoms wrong, in at most 5% of the states, and
+    every other predicate exact."""
+    expert = blocks.expert_interpretation()
+    data = AtomDataset()
+    for state in _scene_states(blocks, "demo", 20):
+        for atom in all_ground_atoms(blocks.predicates, state.objects):
+            data.add(state, atom, bool(expert[atom.predicate](state, [atom.objects])[0]))
+    factory = classifier_factory(Registry.discover(use_env=False), "ensemble")
+    learned = train_classifiers(data, blocks.predicates, factory, SEED)
+    wrong = Counter[str]()
+    atoms = Counter[str]()
+    wrong_states = 0
+    evaluation = _scene_states(blocks, "test", 20)
+    assert all(len(s.objects_of(BLOCK)) >= 5 for s in evaluation)
+    for state in evaluation:
+        truth = abstract(state, blocks.predicates, expert)
+        guess = abstract(state, blocks.predicates, learned)
+        for atom in truth ^ guess:
+            wrong[atom.predicate.name] += 1
+        for atom in all_ground_atoms(blocks.predicates, state.objects):
+            atoms[atom.predicate.name] += 1
+        wrong_states += truth != guess
+    assert {name: n for name, n in wrong.items() if name != ON.name} == {}
+    assert wrong[ON.name] <= atoms[ON.name] / 500
+    assert wrong_states <= 0.05 * len(evaluation)

@@ -3,7 +3,11 @@
 A labelled atom (state, ground atom, label) is what the expert's answer to a query becomes.
 For the classifier of predicate P, each of P's labelled atoms is one row: the concatenated
 features of the atom's arguments in the state, X = s[o1] ⊕ ... ⊕ s[om] (the paper's
-simplifying assumption that only the arguments matter), and y = the label.
+simplifying assumption that only the arguments matter), then, for each pair of arguments
+i < j of the same type, their difference s[oi] - s[oj] (:func:`relational_features`), and
+y = the label. The differences are what a relation between two objects of one kind (Blocks'
+``On``) depends on; without them the MLPs learned shortcuts that fail on larger scenes
+(docs/architecture.md, "Relational input columns").
 
 :class:`LearnedInterpretation` turns fitted classifiers back into an
 :data:`~apl.abstraction.Interpretation` (so :func:`~apl.abstraction.abstract` works on it
@@ -12,6 +16,7 @@ unchanged) and adds the probabilities and entropies the query policies and explo
 
 from __future__ import annotations
 
+import itertools
 import zlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -26,7 +31,7 @@ from apl.learning.classifier import (
     FloatArray,
     PredicateClassifier,
 )
-from apl.structs import Action, GroundAtom, Object, Predicate, State
+from apl.structs import Action, GroundAtom, Object, Predicate, State, Type
 
 
 @dataclass(frozen=True)
@@ -47,9 +52,38 @@ class Transition:
     next_state: State
 
 
-def features(state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
-    """Classifier inputs for ``groundings`` in ``state``: one row of concatenated features each."""
-    return np.stack([state.vec(objs) for objs in groundings])
+def features(
+    state: State,
+    groundings: Sequence[tuple[Object, ...]],
+    types: Sequence[Type] | None = None,
+) -> FloatArray:
+    """Classifier inputs for ``groundings`` (all of one predicate, whose argument types are
+    ``types``; by default the first grounding's objects' types) in ``state``: one row each,
+    the arguments' concatenated features and their relational columns
+    (:func:`relational_features`)."""
+    X = np.stack([state.vec(objs) for objs in groundings])
+    return relational_features(X, [o.type for o in groundings[0]] if types is None else types)
+
+
+def input_width(types: Sequence[Type]) -> int:
+    """The width of a classifier input row for arguments of ``types``: their features,
+    then one difference per feature for each pair of arguments of one type."""
+    pairs = itertools.combinations(types, 2)
+    return sum(t.dim for t in types) + sum(a.dim for a, b in pairs if a == b)
+
+
+def relational_features(X: FloatArray, types: Sequence[Type]) -> FloatArray:
+    """``X``'s rows (the concatenated features of arguments of ``types``) with, for each
+    pair of arguments i < j of the same type, the features of argument i minus those of
+    argument j appended, pairs in order. Rows of a predicate without two arguments of one
+    type come back unchanged."""
+    starts = np.cumsum([0, *(t.dim for t in types)])
+    diffs = [
+        X[:, starts[i] : starts[i + 1]] - X[:, starts[j] : starts[j + 1]]
+        for i, j in itertools.combinations(range(len(types)), 2)
+        if types[i] == types[j]
+    ]
+    return np.concatenate([X, *diffs], axis=1) if diffs else X
 
 
 def column_scaling(X: FloatArray, min_scale: float = 1.0) -> tuple[FloatArray, FloatArray]:
@@ -85,11 +119,14 @@ class AtomDataset:
         return list(dict.fromkeys(ex.atom.predicate for ex in self.examples))
 
     def xy(self, predicate: Predicate) -> tuple[FloatArray, NDArray[np.int_]]:
-        """The training set of ``predicate``'s classifier: X (n, d) and y (n,) in {0, 1}."""
+        """The training set of ``predicate``'s classifier: X (n, d) and y (n,) in {0, 1}, with
+        d = :func:`input_width` of its argument types."""
         rows = [ex for ex in self.examples if ex.atom.predicate == predicate]
         if not rows:
             raise ValueError(f"the dataset has no labelled atoms of {predicate.name}")
-        X = np.stack([ex.state.vec(ex.atom.objects) for ex in rows])
+        X = relational_features(
+            np.stack([ex.state.vec(ex.atom.objects) for ex in rows]), predicate.types
+        )
         y = np.array([ex.label for ex in rows], dtype=np.int64)
         return X, y
 
@@ -112,7 +149,7 @@ class LearnedAtomClassifier:
         """P(true) of each grounding, shape (n,)."""
         if not groundings:
             return np.zeros(0)
-        return np.asarray(self.classifier.predict_proba(features(state, groundings)))[:, 1]
+        return np.asarray(self.classifier.predict_proba(self._features(state, groundings)))[:, 1]
 
     def member_proba(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
         """Per-member P(true), shape (k, n); a classifier without members counts as k = 1."""
@@ -121,7 +158,10 @@ class LearnedAtomClassifier:
             return self.proba(state, groundings)[None, :]
         if not groundings:
             return np.zeros((1, 0))
-        return np.asarray(member_proba(features(state, groundings)))
+        return np.asarray(member_proba(self._features(state, groundings)))
+
+    def _features(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
+        return features(state, groundings, self.predicate.types)
 
     def entropy(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
         """Entropy of the mean probability, in nats, shape (n,). See :func:`binary_entropy`."""

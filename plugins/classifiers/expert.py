@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from apl.abstraction import Interpretation
 from apl.learning.classifier import FloatArray
-from apl.learning.dataset import derived_seed
+from apl.learning.dataset import derived_seed, input_width
 from apl.registry import PluginError, Registry
 from apl.structs import Object, Predicate, State
 
@@ -63,7 +63,7 @@ class ExpertClassifier:
 
     def fit(self, X: FloatArray, y: NDArray[np.int_]) -> ExpertClassifier:
         predicate = self._predicate()
-        width = sum(t.dim for t in predicate.types)
+        width = input_width(predicate.types)
         if np.asarray(X).shape[1] != width:
             raise ValueError(
                 f"{predicate.name} takes {width} features, the training input has "
@@ -74,7 +74,9 @@ class ExpertClassifier:
         return self
 
     def predict_proba(self, X: FloatArray) -> FloatArray:
-        """Each row's arguments become objects of one state; the expert classifies them all."""
+        """Each row's arguments become objects of one state; the expert classifies them all.
+        Only a row's first columns, the arguments' own features, are read: the relational
+        ones after them (:func:`~apl.learning.dataset.relational_features`) follow from them."""
         X = np.asarray(X, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != self.width_:
             raise ValueError(f"expected rows of {self.width_} features, got shape {X.shape}")

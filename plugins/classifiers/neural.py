@@ -7,22 +7,25 @@ in a run here with those, the solved count collapsed once, from 38 to 7 of 50). 
 price is that some members fail to train, so failures are detected and retried with
 fresh weights (see :meth:`MLPEnsemble.fit`).
 
-Two choices of the authors' code, where the paper is silent, decide how fast the active
-loop learns, and both are defaults here (measured in docs/results.md):
+Two choices where the paper is silent decide how well the learned predicates generalise,
+and both were changed for Blocks (issue 14; measurements in docs/architecture.md,
+"Relational input columns, min-max scaling, every row"):
 
-* balancing: when one class is rarer, each member trains on all of its examples and on
-  up to ``common_per_rare`` (3) times as many of the other class, drawn with the
-  member's own seed. Members then see different data and disagree wherever the rare
-  class's examples leave room, so entropy stays high along the unexplored parts of a
-  thin positive region (PickPlace1D's ``Covers`` band), and the query policy asks
-  there. Trained on all rows, the members agreed, confidently, on "false" along most
-  of that band, and a run after 42 transitions solved 2 of 50 tasks. The authors'
-  code balances 1:1; on PickPlace1D (seed 0, 100 transitions) 1:1 solved 47/50 after
-  413 queries and 1:3 46/50 after 189, since each member then sees enough of the
-  common class to be sure of it.
-* a column is shifted by its minimum and divided by its range only where the range
-  exceeds ``min_scale`` (1): small-range columns (widths, flags) are not stretched to
-  [0, 1], so the random first layer does not weigh them like poses.
+* balancing (``common_per_rare``): with a number r, each member trains on every example
+  of the rarer class and on up to r times as many of the other class, drawn with the
+  member's own seed (the authors' code balances 1:1). The default, None, trains every
+  member on every row: for a sparse predicate such as Blocks' ``On`` (a tenth of its
+  pairs true) r = 3 left each member a third of the negatives, and the members learned
+  the ``clear`` bits as a shortcut that fails on 5-6-block scenes (89 wrong ``On`` atoms
+  of 5,720 against 1, trained on every atom of 20 demonstrations). In PickPlace1D's
+  ``main`` runs the common class is at most three times the rare one, so r = 3 took every
+  row there anyway; members still disagree away from the data through their N(0, 1)
+  initialisations.
+* scaling (``min_scale``): each column is shifted by its minimum and divided by its range
+  raised to at least ``min_scale``. The default, 0, is min-max normalisation, every column
+  to [0, 1] (the authors' setting). With 1, a column spanning less than 1 was not
+  stretched, and Blocks' positions and their differences (metres, ranges of 0.3-0.6) stayed
+  too small for the N(0, 1) first layer to resolve a 4.5 cm block.
 
 Members are trained together: their weights are stacked into (k, ...) tensors and one
 ``torch.baddbmm`` per layer runs every member's forward pass. The loss is the sum of the
@@ -121,8 +124,8 @@ class MLPEnsemble:
         warm_iter: int = 1000,
         solver: str = "lbfgs",
         history: int = 10,
-        common_per_rare: float | None = 3.0,
-        min_scale: float = 1.0,
+        common_per_rare: float | None = None,
+        min_scale: float = 0.0,
         seed: int = 0,
     ) -> None:
         self.n_members = n_members
