@@ -17,11 +17,12 @@ ground atom of every predicate there is classified by the fitted classifier and 
 expert.
 
 A variant is ``CLASSIFIER[+rel][,key=value...]``: the registered classifier plugin, with
-``+rel`` the relational input columns (for each pair of arguments of one type, the first
-one's features minus the second's; :func:`apl.learning.dataset.relational_features`)
-and without it the plain concatenation, and hyperparameters as plugin options (numbers
-parsed as such, ``none`` as None). For instance ``ensemble``, ``ensemble+rel``,
-``ensemble+rel,min_scale=0``, ``forest+rel``.
+``+rel`` the relational input columns as a run has them (for each pair of arguments of
+one type, the first one's features minus the second's,
+:func:`apl.learning.dataset.relational_features`, min-max scaled,
+:func:`apl.learning.dataset.new_classifier`), without it the plain concatenation; and
+hyperparameters as plugin options (numbers parsed as such, ``none`` as None). For
+instance ``ensemble``, ``ensemble+rel``, ``ensemble+rel,min_scale=0``, ``forest+rel``.
 
 Prints one JSON object per variant (a line each): per predicate the errors, the false
 positives and negatives, the atoms, the evaluation states with at least one
@@ -44,7 +45,7 @@ from apl.abstraction import groundings
 from apl.checkpoint import load
 from apl.domains.blocks import Blocks
 from apl.learning.classifier import classifier_factory
-from apl.learning.dataset import AtomDataset, derived_seed, relational_features
+from apl.learning.dataset import AtomDataset, derived_seed, new_classifier, relational_features
 from apl.registry import Registry
 from apl.structs import Object, Predicate, State
 
@@ -140,7 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             if relational:
                 X = relational_features(X, pred.types)
             start = time.perf_counter()
-            clf = factory(derived_seed(args.seed, pred.name)).fit(X, y)
+            s = derived_seed(args.seed, pred.name)
+            clf = (new_classifier(factory, s, pred.types) if relational else factory(s)).fit(X, y)
             fit_s = time.perf_counter() - start
             tp = tn = fp = fn = bad = 0
             for state in eval_states:

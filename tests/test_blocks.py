@@ -204,12 +204,11 @@ def test_predicates_learned_on_small_scenes_hold_on_large_ones(blocks: Blocks) -
     evaluation tasks' demonstrations (5-6 blocks, 224 states, 5,720 ``On`` atoms).
 
     Measured (bench/on_generalisation.py --label-all 20): the ensemble with the old
-    inputs (plain features, columns below range 1 not stretched, each member 3 negatives
-    per positive) got 142 ``On`` atoms wrong, in 81 of the 224 states, all false
-    positives; with the relational columns, min-max scaling and every row, 1 atom in 1
-    state (seeds 1 and 2 of the tasks, without relational columns: 4 and 1). The bars
-    leave room: at most 1 in 500 ``On`` atoms wrong, in at most 5% of the states, and
-    every other predicate exact."""
+    inputs (plain features, each member 3 negatives per positive) got 142 ``On`` atoms
+    wrong, in 81 of the 224 states, all false positives; with the relational columns
+    (min-max scaled) and every member on every row, 6 atoms in 6 states. The bars: at
+    most 1 in 500 ``On`` atoms wrong (11), in at most 5% of the states (11), and every
+    other predicate exact."""
     expert = blocks.expert_interpretation()
     data = AtomDataset()
     for state in _scene_states(blocks, "demo", 20):

@@ -86,6 +86,48 @@ def relational_features(X: FloatArray, types: Sequence[Type]) -> FloatArray:
     return np.concatenate([X, *diffs], axis=1) if diffs else X
 
 
+class RelationalScaling:
+    """A classifier plugin whose inputs' relational columns (from column ``start`` on; see
+    :func:`relational_features`) are min-max normalised to [0, 1] on its training rows
+    before it sees them; everything else is the wrapped plugin's.
+
+    The relational columns are differences of features (Blocks: of positions, in metres,
+    spanning 0.3-0.6), and what a relation depends on is a small part of that range (a
+    block's 4.5 cm footprint). The ensemble leaves columns of range below 1 unstretched
+    (``min_scale``), which PickPlace1D's widths need; the relational columns, stretched,
+    let its N(0, 1) first layer resolve a block, and no predicate without two arguments of
+    one type is affected. Measured in docs/architecture.md ("Relational input columns").
+    """
+
+    def __init__(self, plugin: object, start: int) -> None:
+        self.plugin = plugin
+        self.start = start
+
+    def fit(self, X: FloatArray, y: NDArray[np.int_]) -> RelationalScaling:
+        self.low_, self.scale_ = column_scaling(X[:, self.start :], 0.0)
+        self.plugin.fit(self._scaled(X), y)  # type: ignore[attr-defined]
+        return self
+
+    def predict_proba(self, X: FloatArray) -> FloatArray:
+        return np.asarray(self.plugin.predict_proba(self._scaled(X)))  # type: ignore[attr-defined]
+
+    def __getattr__(self, name: str) -> object:
+        # only reached for what this class lacks: the plugin's member_proba (on scaled
+        # rows), warm_start and hyperparameters
+        plugin = self.__dict__.get("plugin")
+        if plugin is None:
+            raise AttributeError(name)
+        attr = getattr(plugin, name)
+        if name == "member_proba" and callable(attr):
+            return lambda X: attr(self._scaled(X))
+        return attr
+
+    def _scaled(self, X: FloatArray) -> FloatArray:
+        X = np.array(X, dtype=np.float64)
+        X[:, self.start :] = (X[:, self.start :] - self.low_) / self.scale_
+        return X
+
+
 def column_scaling(X: FloatArray, min_scale: float = 1.0) -> tuple[FloatArray, FloatArray]:
     """Per-column shift and scale of ``X``: the minimum, and the range raised to at least
     ``min_scale`` (1 for a constant column when ``min_scale`` is 0).
@@ -235,6 +277,18 @@ def derived_seed(seed: int, name: str) -> int:
     return int(np.random.SeedSequence(entropy).generate_state(1)[0])
 
 
+def new_classifier(
+    factory: ClassifierFactory, seed: int, types: Sequence[Type]
+) -> CheckedClassifier:
+    """A fresh classifier for a predicate of argument ``types``: the factory's, its
+    relational columns, if any, min-max scaled (:class:`RelationalScaling`)."""
+    classifier = factory(seed)
+    start = sum(t.dim for t in types)
+    if input_width(types) > start:
+        classifier.plugin = RelationalScaling(classifier.plugin, start)
+    return classifier
+
+
 def train_classifiers(
     dataset: AtomDataset,
     predicates: Iterable[Predicate],
@@ -262,13 +316,14 @@ def train_classifiers(
             y: NDArray[np.int_] = y,
             s: int = pred_seed,
             last: LearnedAtomClassifier | None = last,
+            types: tuple[Type, ...] = pred.types,
         ) -> PredicateClassifier:
             warm = (
                 last.classifier.warm_copy()
                 if last is not None and isinstance(last.classifier, CheckedClassifier)
                 else None
             )
-            return (warm if warm is not None else factory(s)).fit(X, y)
+            return (warm if warm is not None else new_classifier(factory, s, types)).fit(X, y)
 
         if cache is None:
             fitted[pred] = fit()

@@ -7,25 +7,26 @@ in a run here with those, the solved count collapsed once, from 38 to 7 of 50). 
 price is that some members fail to train, so failures are detected and retried with
 fresh weights (see :meth:`MLPEnsemble.fit`).
 
-Two choices where the paper is silent decide how well the learned predicates generalise,
-and both were changed for Blocks (issue 14; measurements in docs/architecture.md,
-"Relational input columns, min-max scaling, every row"):
+Two choices where the paper is silent decide how fast the active loop learns and how well
+the learned predicates generalise (measured in docs/results.md and docs/architecture.md):
 
 * balancing (``common_per_rare``): with a number r, each member trains on every example
   of the rarer class and on up to r times as many of the other class, drawn with the
-  member's own seed (the authors' code balances 1:1). The default, None, trains every
-  member on every row: for a sparse predicate such as Blocks' ``On`` (a tenth of its
-  pairs true) r = 3 left each member a third of the negatives, and the members learned
-  the ``clear`` bits as a shortcut that fails on 5-6-block scenes (89 wrong ``On`` atoms
-  of 5,720 against 1, trained on every atom of 20 demonstrations). In PickPlace1D's
-  ``main`` runs the common class is at most three times the rare one, so r = 3 took every
-  row there anyway; members still disagree away from the data through their N(0, 1)
-  initialisations.
-* scaling (``min_scale``): each column is shifted by its minimum and divided by its range
-  raised to at least ``min_scale``. The default, 0, is min-max normalisation, every column
-  to [0, 1] (the authors' setting). With 1, a column spanning less than 1 was not
-  stretched, and Blocks' positions and their differences (metres, ranges of 0.3-0.6) stayed
-  too small for the N(0, 1) first layer to resolve a 4.5 cm block.
+  member's own seed (the authors' code balances 1:1; r = 3 was the default until issue
+  14). The default, None, trains every member on every row. For a sparse predicate such
+  as Blocks' ``On`` (a tenth of its pairs true) r = 3 left each member a third of the
+  negatives, and the members learned the ``clear`` bits as a shortcut that fails on
+  5-6-block scenes (trained on every atom of 20 demonstrations: 89 wrong ``On`` atoms of
+  5,720 against 1 with every row). In PickPlace1D's ``main`` runs the common class is
+  rarely more than three times the rare one, so r = 3 took nearly every row there anyway
+  (seed 0, 60 transitions: 47/50 with r = 3, 48/50 with every row).
+* scaling (``min_scale``): a column is shifted by its minimum and divided by its range
+  only where the range exceeds ``min_scale`` (1): small-range columns (widths, flags) are
+  not stretched to [0, 1], so the random first layer does not weigh them like poses.
+  Stretching every column (``min_scale = 0``) cost PickPlace1D dearly (seed 0: 2/50
+  solved at 15 transitions instead of 45). The relational columns of a predicate with two
+  arguments of one type are stretched before they get here
+  (:class:`apl.learning.dataset.RelationalScaling`).
 
 Members are trained together: their weights are stacked into (k, ...) tensors and one
 ``torch.baddbmm`` per layer runs every member's forward pass. The loss is the sum of the
@@ -125,7 +126,7 @@ class MLPEnsemble:
         solver: str = "lbfgs",
         history: int = 10,
         common_per_rare: float | None = None,
-        min_scale: float = 0.0,
+        min_scale: float = 1.0,
         seed: int = 0,
     ) -> None:
         self.n_members = n_members
