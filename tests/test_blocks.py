@@ -21,12 +21,13 @@ from apl.domains.pybullet_world.tabletop import BLOCK, ON
 from apl.domains.two_rooms import TwoRooms
 from apl.explore.explorers import random_action
 from apl.learner import demonstrations
-from apl.learning.classifier import classifier_factory
+from apl.learning.classifier import CheckedClassifier, classifier_factory
 from apl.learning.dataset import (
     AtomDataset,
     Transition,
     features,
     input_width,
+    new_classifier,
     relational_features,
     train_classifiers,
 )
@@ -196,6 +197,53 @@ def test_relational_columns_are_the_argument_differences(blocks: Blocks) -> None
     holding = data.xy(SYMBOLS.holding)[0]
     assert holding.shape == (1, input_width(SYMBOLS.holding.types)) == (1, 9)
     np.testing.assert_array_equal(relational_features(holding, SYMBOLS.holding.types), holding)
+
+
+def test_the_relational_columns_reach_the_plugin_min_max_scaled(blocks: Blocks) -> None:
+    """The plugin sees a predicate's relational columns stretched to [0, 1] over its
+    training rows (its own columns as they are), on fit and on every prediction; a
+    predicate without such columns gets the factory's plugin unwrapped, and a warm copy
+    keeps the wrapper."""
+    seen: list[np.ndarray] = []
+
+    class Spy:
+        warm_start = True
+
+        def fit(self, X: np.ndarray, y: np.ndarray) -> Spy:
+            seen.append(X)
+            return self
+
+        def predict_proba(self, X: np.ndarray) -> np.ndarray:
+            seen.append(X)
+            return np.full((len(X), 2), 0.5)
+
+        def member_proba(self, X: np.ndarray) -> np.ndarray:
+            seen.append(X)
+            return np.full((3, len(X)), 0.5)
+
+    def factory(seed: int) -> CheckedClassifier:
+        return CheckedClassifier(Spy(), "spy")
+
+    states = [t.next_state for t in demonstrations(blocks, 3, SEED)]
+    data = AtomDataset()
+    for state in states:
+        for atom in all_ground_atoms([ON], state.objects):
+            data.add(
+                state, atom, bool(blocks.expert_interpretation()[ON](state, [atom.objects])[0])
+            )
+    X, y = data.xy(ON)
+    classifier = new_classifier(factory, 0, ON.types).fit(X, y)
+    fitted = seen[-1]
+    np.testing.assert_array_equal(fitted[:, :10], X[:, :10])
+    np.testing.assert_allclose(fitted[:, 10:].min(axis=0), 0.0)
+    assert fitted[:, 10:].max() == pytest.approx(1.0)
+    assert classifier.member_proba(X).shape == (3, len(X))
+    np.testing.assert_allclose(seen[-1], fitted)
+    classifier.predict_proba(X)
+    np.testing.assert_allclose(seen[-1], fitted)
+    warm = classifier.warm_copy()
+    assert warm is not None and type(warm.plugin) is type(classifier.plugin)
+    assert isinstance(new_classifier(factory, 0, SYMBOLS.holding.types).plugin, Spy)
 
 
 def test_predicates_learned_on_small_scenes_hold_on_large_ones(blocks: Blocks) -> None:

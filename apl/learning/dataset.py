@@ -115,7 +115,7 @@ class RelationalScaling:
         # only reached for what this class lacks: the plugin's member_proba (on scaled
         # rows), warm_start and hyperparameters
         plugin = self.__dict__.get("plugin")
-        if plugin is None:
+        if plugin is None or name.startswith("__"):  # copying and pickling are this class's
             raise AttributeError(name)
         attr = getattr(plugin, name)
         if name == "member_proba" and callable(attr):
