@@ -39,6 +39,8 @@ SAMPLER_ITERATIONS = 1000
 SAMPLER_RESTARTS = 8
 #: Adam steps of a warm-started sampler fit (0: every fit from scratch, as the paper does)
 SAMPLER_WARM_ITERATIONS = 250
+#: refinement samples per task: the work budget of bilevel planning (apl/planning/bilevel.py)
+MAX_SAMPLES = 2000
 QUERY_POLICIES = ("entropy", "all", "none", "random")
 EXPERTS = ("oracle", "human")
 _FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -72,6 +74,8 @@ class LearnConfig:
     timeout: float = 10.0
     n_abstract: int = 8
     n_samples: int = 10
+    #: refinement samples per task, the work budget that decides planning (bilevel.py)
+    max_samples: int = MAX_SAMPLES
     alpha: float = 0.05
     random_query_p: float = 0.03
     max_trajs: int = 100
@@ -108,7 +112,7 @@ class LearnConfig:
             if value is not None and value < 0:
                 raise ConfigError(f"{name} must be >= 0, got {value}")
         for name in ("eval_every", "eval_tasks", "demos", "n_abstract", "n_samples",
-                     "max_trajs", "max_horizon", "glib_goals", "min_operator_data",
+                     "max_trajs", "max_horizon", "glib_goals", "min_operator_data", "max_samples",
                      "sampler_iterations", "sampler_restarts"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")

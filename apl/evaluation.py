@@ -29,6 +29,8 @@ class TaskOutcome:
     reason: str
     seconds: float
     n_actions: int
+    #: whether a wall-clock limit, not the work budget, ended the task's planning
+    timed_out: bool = False
 
 
 @dataclass
@@ -39,6 +41,8 @@ class EvaluationSummary:
     execution_failures: int
     median_task_s: float
     outcomes: list[TaskOutcome] = field(default_factory=list)
+    #: tasks whose outcome a wall-clock limit decided (it then depends on the machine's load)
+    timeouts: int = 0
 
     def to_json(self, with_outcomes: bool = False) -> dict[str, Any]:
         data = asdict(self)
@@ -63,8 +67,9 @@ def evaluate(
         rng = np.random.default_rng([seed, i])
         result = planner.plan(task, rng, name=f"task{i:03d}")
         seconds = result.metrics.get("total_s", 0.0)
+        timed_out = bool(result.metrics.get("timed_out", 0.0))
         if not result.solved:
-            outcome = TaskOutcome(i, False, "planning", result.reason, seconds, 0)
+            outcome = TaskOutcome(i, False, "planning", result.reason, seconds, 0, timed_out)
         else:
             state = task.init
             for action in result.actions[:max_steps]:
@@ -72,7 +77,7 @@ def evaluate(
             ok = goal_holds(state, task.goal, expert)
             reason = "" if ok else "plan executed but the expert says the goal does not hold"
             outcome = TaskOutcome(
-                i, ok, "" if ok else "execution", reason, seconds, len(result.actions)
+                i, ok, "" if ok else "execution", reason, seconds, len(result.actions), timed_out
             )
         outcomes.append(outcome)
         if on_task is not None:
@@ -84,4 +89,5 @@ def evaluate(
         execution_failures=sum(o.failure == "execution" for o in outcomes),
         median_task_s=statistics.median(o.seconds for o in outcomes) if outcomes else 0.0,
         outcomes=outcomes,
+        timeouts=sum(o.timed_out for o in outcomes),
     )

@@ -106,8 +106,10 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         expert = HumanExpert(run_dir, render=domain.render)
     else:
         expert = OracleExpert(domain.expert_interpretation(), config.label_noise, config.seed)
-    bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.timeout)
-    glib_bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.glib_timeout)
+    bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.timeout, config.max_samples)
+    glib_bilevel = BilevelConfig(
+        config.n_abstract, config.n_samples, config.glib_timeout, config.max_samples
+    )
 
     def glib_planner(models: Models) -> Any:
         return planner_for(world, models, task_planner, glib_bilevel)
@@ -296,8 +298,15 @@ class Run:
             "solved": summary.solved,
             "planning_failures": summary.planning_failures,
             "execution_failures": summary.execution_failures,
+            "timeouts": summary.timeouts,
             "wall_s": round(time.perf_counter() - start, 3),
         }
+        if summary.timeouts:
+            log.warning(
+                "episode %d: a wall-clock limit decided %d test task(s); their outcomes depend "
+                "on the machine's load (raise timeout, or lower max_samples)",
+                self.progress.episode, summary.timeouts,
+            )  # fmt: skip
         for outcome in summary.outcomes:
             if outcome.failure:
                 log.info(

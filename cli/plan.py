@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from apl.config import MAX_SAMPLES
 from apl.domain import Domain
 from apl.evaluation import TaskOutcome, evaluate
 from apl.io import atomic_write_json, atomic_write_text
@@ -71,6 +72,9 @@ def plan(
     timeout: float = typer.Option(10.0, min=0.001, help="Seconds per task."),
     n_abstract: int = typer.Option(8, min=1, help="Abstract plans to try per task."),
     n_samples: int = typer.Option(10, min=1, help="Sampler tries per plan step."),
+    max_samples: int = typer.Option(
+        MAX_SAMPLES, min=1, help="Refinement samples per task: the work budget that decides it."
+    ),
     out: Path = typer.Option(None, help="Folder for domain.pddl, problems and results.json."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     plugins: list[Path] = PluginsOption,
@@ -82,7 +86,7 @@ def plan(
         fail("--domain-file needs --run RUN: its operators need that run's predicates and samplers")
     reg = registry(plugins)
     task_planner = make_planner(reg, planner, planner_command, planner_memory)
-    config = BilevelConfig(n_abstract, n_samples, timeout)
+    config = BilevelConfig(n_abstract, n_samples, timeout, max_samples)
     if run is not None:
         from apl.loop import learned_planner
 

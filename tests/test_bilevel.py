@@ -163,3 +163,29 @@ def test_forbidding_removes_exactly_the_forbidden_plans() -> None:
     assert not reaches(extension)  # forbidden plans may not be extended either
     assert reaches(["Pick(rob, b1)", "Place(rob, b1, t1)", "Pick(rob, b0)", "Place(rob, b0, t0)"])
     assert not reaches([])
+
+
+def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock() -> None:
+    """Refinement that cannot succeed (nothing ever moves) stops after exactly
+    ``max_samples`` samples over its sketches, with the clock far away, and says so; the
+    outcome is the same however slow the machine is, since no wall-clock limit decided it."""
+    domain = PickPlace1D()
+    task = next(t for t in domain.sample_tasks("test", 20, seed=0) if len(t.goal) == 2)
+    frozen = oracle_planner(domain, REGISTRY.create("planners", "pyperplan"), BilevelConfig())
+    frozen.simulate = lambda state, action: state  # every action leaves the world as it is
+    for budget in (37, 400):
+        planner = BilevelPlanner(
+            domain_name=frozen.domain_name,
+            types=frozen.types,
+            predicates=frozen.predicates,
+            operators=frozen.operators,
+            interpretation=frozen.interpretation,
+            simulate=frozen.simulate,
+            planner=frozen.planner,
+            config=BilevelConfig(n_samples=1000, timeout=600.0, max_samples=budget),
+        )
+        result = planner.plan(task, np.random.default_rng(0))
+        assert not result.solved
+        assert result.metrics["samples"] == budget
+        assert "timed_out" not in result.metrics
+        assert f"all {budget} refinement samples used" in result.reason

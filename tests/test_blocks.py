@@ -132,7 +132,7 @@ def test_a_step_without_parameters_is_tried_once(blocks: Blocks) -> None:
     never = frozenset({SYMBOLS.holding(ROBOT_OBJ, clear[0])})  # Pick takes the other block
     rng = np.random.default_rng(SEED)
     actions, samples = planner._refine(
-        held, [put, pick], [before, put.apply(before), never], rng, float("inf")
+        held, [put, pick], [before, put.apply(before), never], rng, float("inf"), 10**6
     )
     assert actions is None
     assert calls["PutOnTable"] == 10

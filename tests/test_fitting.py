@@ -21,7 +21,7 @@ from apl.learning.sampler_learning import (
     learn_samplers,
     signature,
 )
-from apl.plugins.classifiers.neural import MLPEnsemble
+from apl.plugins.classifiers.neural import MLPEnsemble, _loss_and_grad
 
 SEED = 0
 
@@ -58,24 +58,36 @@ def _covers_atoms(domain: PickPlace1D, tasks: int, split: str) -> tuple[np.ndarr
 def test_lbfgs_minimises_independent_problems_each_to_its_own_optimum() -> None:
     """k quadratics of very different curvature, solved together: each reaches its own
     minimum, and one problem's conditioning does not slow or spoil another's."""
-    scales = torch.tensor([1.0, 100.0, 1e4])
-    targets = torch.tensor([[1.0, -2.0], [3.0, 0.5], [-1.0, 4.0]])
+    scales = np.array([1.0, 100.0, 1e4])
+    targets = np.array([[1.0, -2.0], [3.0, 0.5], [-1.0, 4.0]])
 
-    def objective(
-        x: torch.Tensor, idx: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def objective(x: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         diff = x - targets[idx]
-        weights = torch.stack([torch.ones_like(scales[idx]), scales[idx]], dim=1)
-        loss = 0.5 * (weights * diff**2).sum(dim=1)
+        weights = np.stack([np.ones(len(idx)), scales[idx]], axis=1)
+        loss = 0.5 * (weights * diff**2).sum(axis=1)
         return loss, weights * diff, loss < 1e-12
 
-    result = minimize(objective, torch.zeros(3, 2, dtype=torch.float64), max_iter=200)
-    assert bool(result.done.all())
-    torch.testing.assert_close(result.x, targets.double(), atol=1e-5, rtol=0)
-    alone = minimize(
-        lambda x, i: objective(x, i + 2), torch.zeros(1, 2, dtype=torch.float64), max_iter=200
-    )
-    assert int(result.iterations[2]) == int(alone.iterations[0])
+    result = minimize(objective, np.zeros((3, 2)), max_iter=200)
+    assert result.done.all()
+    np.testing.assert_allclose(result.x, targets, atol=1e-5)
+    alone = minimize(lambda x, i: objective(x, i + 2), np.zeros((1, 2)), max_iter=200)
+    assert result.iterations[2] == alone.iterations[0]
+
+
+def test_the_hand_written_gradient_is_autograds() -> None:
+    """The ensemble's L-BFGS objective differentiates by hand; it must equal autograd."""
+    ensemble = MLPEnsemble(hidden=(8, 5))
+    ensemble.n_features_ = 4
+    params = ensemble._init([1, 2, 3])
+    gen = torch.Generator().manual_seed(0)
+    X = torch.rand(3, 20, 4, generator=gen, dtype=torch.float64)
+    y = (torch.rand(3, 20, generator=gen) > 0.5).double()
+    leaves = [p.double().requires_grad_() for p in params]
+    ensemble._row_losses(leaves, X, y).mean(dim=1).sum().backward()
+    expected = torch.cat([p.grad.reshape(3, -1) for p in leaves if p.grad is not None], dim=1)
+    rows, grad = _loss_and_grad([p.detach() for p in leaves], X, y)
+    torch.testing.assert_close(rows, ensemble._row_losses(leaves, X, y).detach())
+    torch.testing.assert_close(grad, expected)
 
 
 def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPlace1D) -> None:

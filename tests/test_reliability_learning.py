@@ -37,9 +37,11 @@ def _data(n: int = 60) -> tuple[np.ndarray, np.ndarray]:
 def test_members_that_do_not_converge_are_dropped_and_the_others_kept(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
-    """Half the members miss the loss threshold: the ensemble is exactly the other half."""
+    """Half the members miss the loss threshold: the ensemble is exactly the other half.
+    (Adam, whose batched members equal lone ones exactly; L-BFGS's equal them up to float
+    rounding, which can move a member across the median threshold.)"""
     X, y = _data()
-    settings = {"max_iter": 40, "max_tries": 1}
+    settings = {"max_iter": 40, "max_tries": 1, "solver": "adam"}
     alone = [MLPEnsemble(n_members=1, fail_loss=np.inf, seed=i, **settings).fit(X, y)
              for i in range(6)]  # fmt: skip
     losses = np.array([m.train_loss_[0] for m in alone])

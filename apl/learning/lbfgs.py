@@ -13,6 +13,10 @@ the batch.
 Arithmetic is per row of a (k, n) parameter matrix: no quantity mixes two problems, so
 a problem's result is the same whatever else shares its batch, up to floating-point
 differences in the caller's batched kernels.
+
+It is written in numpy, not torch: each iteration is a few dozen operations on arrays of
+a few thousand numbers, where a torch call's overhead (several microseconds) was most of
+the cost; numpy's is about one.
 """
 
 from __future__ import annotations
@@ -20,27 +24,30 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import torch
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
 
 #: objective(x, idx) -> (loss (a,), gradient (a, n), done (a,)) for the rows x (a, n) of
 #: problems idx (a,): the loss and its gradient at x, and whether x meets the caller's
 #: stopping rule (the ensemble's: every training row's loss below its tolerance)
-Objective = Callable[[torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor, torch.Tensor]]
+Objective = Callable[[Array, NDArray[np.int_]], tuple[Array, Array, NDArray[np.bool_]]]
 
 
 @dataclass(frozen=True)
 class LbfgsResult:
     """Where each problem ended, and how."""
 
-    x: torch.Tensor  # (k, n) final parameters
-    loss: torch.Tensor  # (k,) loss at x
-    done: torch.Tensor  # (k,) whether x met the stopping rule
-    iterations: torch.Tensor  # (k,) accepted steps taken
+    x: Array  # (k, n) final parameters
+    loss: Array  # (k,) loss at x
+    done: NDArray[np.bool_]  # (k,) whether x met the stopping rule
+    iterations: NDArray[np.int_]  # (k,) accepted steps taken
 
 
 def minimize(
     objective: Objective,
-    x0: torch.Tensor,
+    x0: Array,
     *,
     max_iter: int,
     history: int = 10,
@@ -49,105 +56,109 @@ def minimize(
 ) -> LbfgsResult:
     """Minimise k problems from x0 (k, n) until each meets its stopping rule or stalls.
 
-    A problem stops when ``objective`` says it is done, after ``max_iter`` accepted steps,
-    or when its line search fails twice in a row (no step along the steepest descent
-    direction lowers its loss: a flat region or the limit of float precision). The line
-    search backtracks (halving) from the unit step until the Armijo condition holds; the
-    first step of a problem, or the first after its memory was reset, starts from
-    min(1, 1 / |g|_1), as ``torch.optim.LBFGS`` does, since with no curvature yet the
-    gradient's scale is all there is. A curvature pair with s·y <= 0 is not stored.
+        A problem stops when ``objective`` says it is done, after ``max_iter`` accepted steps,
+        or when its line search fails twice in a row (no step along the steepest descent
+        direction lowers its loss: a flat region or the limit of float precision). The line
+        search backtracks from the unit step (to the minimum of the quadratic through the loss and
+    slope at 0 and the loss at the rejected step, within a tenth and a half of it) until the
+    Armijo condition holds; the
+        first step of a problem, or the first after its memory was reset, starts from
+        min(1, 1 / |g|_1), as ``torch.optim.LBFGS`` does, since with no curvature yet the
+        gradient's scale is all there is. A curvature pair with s·y <= 0 is not stored.
     """
     k, n = x0.shape
-    x = x0.detach().clone()
-    all_idx = torch.arange(k)
-    loss, grad, done = objective(x, all_idx)
-    S = torch.zeros(history, k, n, dtype=x.dtype)
-    Y = torch.zeros(history, k, n, dtype=x.dtype)
-    rho = torch.zeros(history, k, dtype=x.dtype)  # 0 marks an empty or discarded slot
-    gamma = torch.ones(k, dtype=x.dtype)  # initial Hessian scale s·y / y·y of the last pair
-    stored = torch.zeros(k, dtype=torch.long)  # pairs held, to know when memory is empty
-    iterations = torch.zeros(k, dtype=torch.long)
-    fails = torch.zeros(k, dtype=torch.long)
-    active = ~done
+    out_x = np.array(x0, dtype=np.float64)
+    ids = np.arange(k)  # the problems still running, in the working arrays' row order
+    loss, grad, done = objective(out_x, ids)
+    out_loss, out_done = loss.copy(), done.copy()
+    out_iter = np.zeros(k, dtype=np.int64)
+    x = out_x.copy()
+    S = np.zeros((history, k, n))
+    Y = np.zeros((history, k, n))
+    rho = np.zeros((history, k))  # 0 marks an empty or discarded slot
+    gamma = np.ones(k)  # initial Hessian scale s·y / y·y of the last pair
+    stored = np.zeros(k, dtype=np.int64)  # pairs held, to know when memory is empty
+    iterations = np.zeros(k, dtype=np.int64)
+    fails = np.zeros(k, dtype=np.int64)
+    running = ~done
     slot = 0
-    while bool(active.any()):
-        idx = all_idx[active]
-        g = grad[idx]
-        fresh = stored[idx] == 0
-        scale = torch.where(fresh, 1.0, gamma[idx]).to(x.dtype)
-        d = -_two_loop(g, S[:, idx], Y[:, idx], rho[:, idx], scale, slot)
-        slope = (g * d).sum(dim=1)
-        uphill = ~(slope < 0)  # also NaN: fall back to steepest descent, forget curvature
-        if bool(uphill.any()):
-            d[uphill] = -g[uphill]
-            slope = torch.where(uphill, -(g * g).sum(dim=1), slope)
-            forget = idx[uphill]
-            rho[:, forget] = 0
-            stored[forget] = 0
-            fresh = fresh | uphill
-        t = torch.where(
-            fresh, torch.clamp(1.0 / g.abs().sum(dim=1).clamp_min(1e-12), max=1.0), 1.0
-        ).to(x.dtype)
-        new_x, new_loss, new_grad, new_done = (
-            x[idx].clone(),
-            loss[idx].clone(),
-            g.clone(),
-            done[idx],
-        )
-        pending = torch.ones(idx.shape[0], dtype=torch.bool)
-        for _ in range(max_backtracks):
-            p = pending.nonzero().squeeze(1)
-            trial = x[idx[p]] + t[p, None] * d[p]
-            f_t, g_t, done_t = objective(trial, idx[p])
-            ok = torch.isfinite(f_t) & (f_t <= loss[idx[p]] + c1 * t[p] * slope[p])
-            accepted = p[ok]
-            new_x[accepted], new_loss[accepted] = trial[ok], f_t[ok]
-            new_grad[accepted], new_done[accepted] = g_t[ok], done_t[ok]
-            pending[accepted] = False
-            if not bool(pending.any()):
+    while True:
+        if not running.all():  # write finished problems out, keep the others' rows
+            end = ~running
+            out_x[ids[end]], out_loss[ids[end]] = x[end], loss[end]
+            out_done[ids[end]], out_iter[ids[end]] = done[end], iterations[end]
+            if not running.any():
                 break
-            t[pending] *= 0.5
+            ids, x, loss, grad = ids[running], x[running], loss[running], grad[running]
+            done, S, Y, rho = done[running], S[:, running], Y[:, running], rho[:, running]
+            gamma, stored = gamma[running], stored[running]
+            iterations, fails = iterations[running], fails[running]
+        fresh = stored == 0
+        d = -_two_loop(grad, S, Y, rho, np.where(fresh, 1.0, gamma), slot)
+        slope = np.einsum("ij,ij->i", grad, d)
+        uphill = ~(slope < 0)  # also NaN: fall back to steepest descent, forget curvature
+        if uphill.any():
+            d[uphill] = -grad[uphill]
+            slope[uphill] = -np.einsum("ij,ij->i", grad[uphill], grad[uphill])
+            rho[:, uphill] = 0.0
+            stored[uphill] = 0
+            fresh = fresh | uphill
+        t = np.where(fresh, np.minimum(1.0, 1.0 / np.maximum(np.abs(grad).sum(axis=1), 1e-12)), 1.0)
+        new_x, new_loss, new_grad, new_done = x.copy(), loss.copy(), grad.copy(), done.copy()
+        pending = np.ones(ids.shape[0], dtype=bool)
+        rows = np.arange(ids.shape[0])
+        with np.errstate(over="ignore", invalid="ignore"):
+            for _ in range(max_backtracks):
+                trial = x[rows] + t[rows, None] * d[rows]
+                f_t, g_t, done_t = objective(trial, ids[rows])
+                ok = np.isfinite(f_t) & (f_t <= loss[rows] + c1 * t[rows] * slope[rows])
+                accepted = rows[ok]
+                new_x[accepted], new_loss[accepted] = trial[ok], f_t[ok]
+                new_grad[accepted], new_done[accepted] = g_t[ok], done_t[ok]
+                pending[accepted] = False
+                rows, f_bad = rows[~ok], f_t[~ok]
+                if rows.size == 0:
+                    break
+                # the minimum of the quadratic through f(0), f'(0) and f(t), kept within
+                # [0.1 t, 0.5 t] (halving where f(t) is not finite)
+                tr, sl = t[rows], slope[rows]
+                guess = -sl * tr * tr / (2.0 * np.maximum(f_bad - loss[rows] - sl * tr, 1e-30))
+                guess = np.where(np.isfinite(guess), guess, 0.5 * tr)
+                t[rows] = np.clip(guess, 0.1 * tr, 0.5 * tr)
         moved = ~pending
-        s = new_x - x[idx]
-        y = new_grad - g
-        sy = (s * y).sum(dim=1)
+        s = new_x - x
+        y = new_grad - grad
+        sy = np.einsum("ij,ij->i", s, y)
         keep = moved & (sy > 1e-10)
-        S[slot, idx], Y[slot, idx] = s, y
-        rho[slot, idx] = torch.where(keep, 1.0 / torch.where(keep, sy, 1.0), 0.0)
-        gamma[idx] = torch.where(keep, sy / (y * y).sum(dim=1).clamp_min(1e-30), gamma[idx])
-        stored[idx] = torch.where(keep, torch.clamp(stored[idx] + 1, max=history), stored[idx])
+        S[slot], Y[slot] = s, y
+        rho[slot] = np.where(keep, 1.0 / np.where(keep, sy, 1.0), 0.0)
+        yy = np.maximum(np.einsum("ij,ij->i", y, y), 1e-30)
+        gamma = np.where(keep, sy / yy, gamma)
+        stored = np.where(keep, np.minimum(stored + 1, history), stored)
         slot = (slot + 1) % history
-        x[idx], loss[idx], grad[idx], done[idx] = new_x, new_loss, new_grad, new_done
-        iterations[idx] += moved.long()
-        fails[idx] = torch.where(moved, 0, fails[idx] + 1)
-        lost = idx[pending]  # a failed line search: start the next one from steepest descent
-        rho[:, lost] = 0
-        stored[lost] = 0
-        active = ~done & (iterations < max_iter) & (fails < 2)
-    return LbfgsResult(x, loss, done, iterations)
+        x, loss, grad, done = new_x, new_loss, new_grad, new_done
+        iterations += moved
+        fails = np.where(moved, 0, fails + 1)
+        rho[:, pending] = 0.0  # a failed line search: start the next from steepest descent
+        stored[pending] = 0
+        running = ~done & (iterations < max_iter) & (fails < 2)
+    return LbfgsResult(out_x, out_loss, out_done, out_iter)
 
 
-def _two_loop(
-    g: torch.Tensor,
-    S: torch.Tensor,
-    Y: torch.Tensor,
-    rho: torch.Tensor,
-    gamma: torch.Tensor,
-    slot: int,
-) -> torch.Tensor:
+def _two_loop(g: Array, S: Array, Y: Array, rho: Array, gamma: Array, slot: int) -> Array:
     """H g for each row of g (a, n), by the L-BFGS two-loop recursion over the ring
     buffers S, Y (m, a, n); ``slot`` is where the next pair goes, so slot - 1 is the newest.
     An empty slot has rho 0 and changes nothing."""
     m = S.shape[0]
     order = [(slot - 1 - i) % m for i in range(m)]  # newest first
-    q = g.clone()
+    q = g.copy()
     alphas = []
     for j in order:
-        a = rho[j] * (S[j] * q).sum(dim=1)
+        a = rho[j] * np.einsum("ij,ij->i", S[j], q)
         q -= a[:, None] * Y[j]
         alphas.append(a)
     r = gamma[:, None] * q
     for j, a in zip(reversed(order), reversed(alphas), strict=True):
-        b = rho[j] * (Y[j] * r).sum(dim=1)
+        b = rho[j] * np.einsum("ij,ij->i", Y[j], r)
         r += S[j] * (a - b)[:, None]
     return r

@@ -6,7 +6,8 @@ sketch) gives a subgoal sequence by applying its ground operators' effects. Refi
 walks the sketch: at step i the ground operator's sampler proposes controller parameters,
 the simulator runs them, and the step is accepted when every atom of subgoal i+1 holds in
 the abstracted next state. A step gets ``n_samples`` tries; when they run out, refinement
-backtracks and resamples the step before. The whole task has one time budget.
+backtracks and resamples the step before. The whole task has one budget of samples
+(``max_samples``), and one of time as a safety net (see :class:`BilevelConfig`).
 
 A step whose controller has no continuous parameters (Blocks' Pick and Stack) gets one try:
 the simulator is deterministic, so its other tries would repeat the same action from the
@@ -28,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from apl.abstraction import Interpretation, abstract, goal_holds
+from apl.config import MAX_SAMPLES
 from apl.operators import GroundOperator, Operator, operators_by_name
 from apl.pddl.writer import domain_pddl, pddl_name, problem_pddl
 from apl.planning.forbid import forbid_plans, original_name
@@ -37,15 +39,27 @@ from apl.structs import Action, GroundAtom, Object, Predicate, State, Task, Type
 
 @dataclass(frozen=True)
 class BilevelConfig:
-    """The paper's planning settings (appendix): 8 sketches, 10 samples a step, 10 s a task."""
+    """The paper's planning settings (appendix): 8 sketches, 10 samples a step, 10 s a task;
+    and apl's work budget, ``max_samples`` refinement samples per task.
+
+    The paper bounds a task by its 10 s only. A limit in seconds makes a task's outcome
+    depend on the machine's load (two runs of one seed, started together on two busy
+    cores, solved different tasks); a limit in samples does not. So refinement stops after
+    ``max_samples`` samples, and ``timeout`` stays as a safety net whose firing is counted
+    (``BilevelResult.metrics["timed_out"]``). The default, 2,000, is where the paper's
+    10 s runs out on an idle machine here for PickPlace1D's cheapest samples (about 1 ms of
+    sampler, simulator and classifier calls each; Blocks' are several times dearer), and
+    far above what solved tasks use (docs/performance.md).
+    """
 
     n_abstract: int = 8
     n_samples: int = 10
     timeout: float = 10.0
+    max_samples: int = MAX_SAMPLES
 
     def __post_init__(self) -> None:
-        if self.n_abstract < 1 or self.n_samples < 1:
-            raise ValueError("n_abstract and n_samples must be at least 1")
+        if self.n_abstract < 1 or self.n_samples < 1 or self.max_samples < 1:
+            raise ValueError("n_abstract, n_samples and max_samples must be at least 1")
         if not self.timeout > 0:
             raise ValueError(f"timeout must be positive, got {self.timeout}")
 
@@ -113,6 +127,8 @@ class BilevelPlanner:
         for plan in self._sketches(task, init_atoms, name, deadline, tried, metrics):
             if isinstance(plan, PlanResult):  # the planner failed: say how
                 status = plan.status
+                if status == PlanStatus.TIMEOUT:
+                    metrics["timed_out"] = 1.0
                 detail = f" ({plan.message})" if plan.message else ""
                 reasons.append(f"task planner {self.planner.name}: {status.value}{detail}")
                 break
@@ -135,14 +151,19 @@ class BilevelPlanner:
             if not task.goal <= subgoals[-1]:
                 reasons.append("sketch does not reach the goal")
                 continue
-            actions, used = self._refine(task.init, sketch, subgoals, rng, deadline)
+            budget = self.config.max_samples - int(metrics["samples"])
+            actions, used = self._refine(task.init, sketch, subgoals, rng, deadline, budget)
             metrics["samples"] += used
             if actions is not None:
                 metrics["total_s"] = time.perf_counter() - start
                 return BilevelResult(True, actions, sketch, planner_status=status, metrics=metrics)
             tried.append(sketch)
             reasons.append(f"could not refine {' '.join(map(repr, sketch))}")
+            if metrics["samples"] >= self.config.max_samples:
+                reasons.append(f"all {self.config.max_samples} refinement samples used")
+                break
             if time.perf_counter() > deadline:
+                metrics["timed_out"] = 1.0
                 reasons.append("timed out during refinement")
                 break
         metrics["total_s"] = time.perf_counter() - start
@@ -223,8 +244,10 @@ class BilevelPlanner:
         subgoals: Sequence[frozenset[GroundAtom]],
         rng: np.random.Generator,
         deadline: float,
+        budget: int,
     ) -> tuple[list[Action] | None, int]:
-        """Backtracking refinement; returns the actions (or None) and the samples drawn."""
+        """Backtracking refinement with at most ``budget`` samples; returns the actions (or
+        None) and the samples drawn."""
         n = len(sketch)
         states: list[State] = [init] + [init] * n
         actions: list[Action | None] = [None] * n
@@ -239,7 +262,7 @@ class BilevelPlanner:
                 tries[i] = 0
                 i -= 1
                 continue
-            if time.perf_counter() > deadline:
+            if samples >= budget or time.perf_counter() > deadline:
                 return None, samples
             tries[i] += 1
             samples += 1

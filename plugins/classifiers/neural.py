@@ -353,29 +353,30 @@ class MLPEnsemble:
     ) -> tuple[Params, int]:
         """Per-member L-BFGS (:mod:`apl.learning.lbfgs`): each member its own curvature
         memory and line search, all evaluated in one batched pass; a member stops once its
-        loss on every one of its rows is below ``tol``, or after ``max_iter`` iterations."""
-        shapes = [p.shape[1:] for p in params]
-        sizes = [s.numel() for s in shapes]
+        loss on every one of its rows is below ``tol``, or after ``max_iter`` iterations.
+
+        The loss and its gradient come from :func:`_loss_and_grad` (torch), the L-BFGS
+        arithmetic from numpy, both in float64: in float32 the line searches rejected more
+        steps (on one Covers training set, 1,069 evaluations in 300 iterations against 711).
+        """
+        shapes = [tuple(p.shape[1:]) for p in params]
         flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1)
+        X64, y64 = X.double(), y.double()
 
         def objective(
-            x: torch.Tensor, idx: torch.Tensor
-        ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-            x = x.detach().requires_grad_(True)
-            parts = [
-                part.reshape(-1, *shape)
-                for part, shape in zip(x.split(sizes, dim=1), shapes, strict=True)
-            ]
-            rows = self._row_losses(parts, X[idx], y[idx])
-            loss = rows.mean(dim=1)
-            (grad,) = torch.autograd.grad(loss.sum(), x)
-            return loss.detach(), grad, rows.detach().amax(dim=1) < self.tol
+            x: NDArray[np.float64], idx: NDArray[np.int_]
+        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+            rows_t, grad = _loss_and_grad(
+                _unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx]
+            )
+            rows = rows_t.numpy()
+            return rows.mean(axis=1), grad.numpy(), rows.max(axis=1) < self.tol
 
-        result = minimize(objective, flat, max_iter=max_iter, history=self.history)
-        trained = [
-            part.reshape(-1, *shape).contiguous()
-            for part, shape in zip(result.x.split(sizes, dim=1), shapes, strict=True)
-        ]
+        with torch.no_grad():
+            result = minimize(
+                objective, flat.double().numpy(), max_iter=max_iter, history=self.history
+            )
+        trained = _unflatten(torch.as_tensor(result.x, dtype=torch.float32), shapes)
         return trained, int(result.iterations.max())
 
     def _train_adam(
@@ -422,6 +423,41 @@ class MLPEnsemble:
         two_classes = (y.amin(dim=1) != y.amax(dim=1)).numpy()
         failed = (losses > self.fail_loss) | (one_class & two_classes)
         return losses, failed
+
+
+def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
+    """Rows x (a, n) of flattened members back into stacked (a, ...) tensors of ``shapes``."""
+    sizes = [math.prod(shape) for shape in shapes]
+    return [
+        part.reshape(x.shape[0], *shape)
+        for part, shape in zip(x.split(sizes, dim=1), shapes, strict=True)
+    ]
+
+
+def _loss_and_grad(params: Params, X: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Each member's binary cross-entropy on each of its rows (a, r), and the gradient of
+    each member's mean over its rows with respect to its flattened parameters (a, n).
+
+    ``params`` alternate stacked weights (a, in, out) and biases (a, 1, out), the last
+    layer's logits going through the sigmoid folded into the loss; hidden layers are ReLU.
+    Written out by hand (checked against autograd in tests/test_fitting.py): for these
+    small networks autograd's bookkeeping cost as much as the arithmetic.
+    """
+    hidden = [X]
+    for layer in range(0, len(params) - 2, 2):
+        hidden.append(torch.relu(torch.baddbmm(params[layer + 1], hidden[-1], params[layer])))
+    logits = torch.baddbmm(params[-1], hidden[-1], params[-2]).squeeze(-1)
+    rows = torch.nn.functional.binary_cross_entropy_with_logits(logits, y, reduction="none")
+    delta = ((torch.sigmoid(logits) - y) / y.shape[1]).unsqueeze(-1)
+    grads: list[torch.Tensor] = []
+    for layer in range(len(params) - 2, -1, -2):
+        below = hidden[layer // 2]
+        grads.append(delta.sum(dim=1, keepdim=True))
+        grads.append(torch.bmm(below.transpose(1, 2), delta))
+        if layer:
+            delta = torch.bmm(delta, params[layer].transpose(1, 2)) * (below > 0)
+    flat = [g.reshape(g.shape[0], -1) for g in reversed(grads)]
+    return rows, torch.cat(flat, dim=1)
 
 
 def single_mlp(**hyperparameters: Any) -> MLPEnsemble:
