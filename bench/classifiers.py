@@ -68,6 +68,7 @@ def measure(n: int, mode: str, iterations: int, repeats: int) -> dict[str, float
     """One measurement, in this process: seconds and memory for training one ensemble."""
     X, y = covers_data(n)
     options = {
+        "solver": "adam",  # a fixed number of Adam steps: the same arithmetic in every mode
         "max_iter": iterations,
         "patience": iterations + 1,
         "max_tries": 1,

@@ -52,7 +52,7 @@ def entropy_asks_all() -> None:
 
 
 def lookahead_worst() -> None:
-    from apl.abstraction import all_ground_atoms
+    from apl.abstraction import abstract, all_ground_atoms
     from apl.explore.explorers import Lookahead, Models
     from apl.operators import ground_operators
     from apl.structs import Action, State
@@ -60,10 +60,11 @@ def lookahead_worst() -> None:
     def plan(self: Lookahead, state: State, models: Models, rng: np.random.Generator) -> Any:
         ground = ground_operators(models.operators, state.objects)
         atoms = all_ground_atoms(models.predicates, state.objects)
+        start = abstract(state, models.predicates, models.interpretation)
         worst: list[Action] = []
         worst_score = np.inf
         for _ in range(self.max_trajs):
-            actions, score = self._trajectory(state, ground, atoms, models, rng)
+            actions, score = self._trajectory(state, start, ground, atoms, models, rng)
             if actions and score < worst_score:  # the mutation: < for >
                 worst, worst_score = actions, score
         return worst

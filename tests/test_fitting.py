@@ -109,7 +109,7 @@ def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPl
         p = clf.member_proba(rows * clf.scale_ + clf.low_)[member]
         loss = -np.log(np.where(labels > 0.5, p, 1.0 - p))
         assert loss.max() < clf.tol, f"member {member}"
-    assert clf.n_iter_ < clf.max_iter
+    assert clf.n_iter_ < clf._max_iter()
     predicted = clf.predict_proba(Xt)[:, 1] > 0.5
     positive = yt.astype(bool)
     balanced = 0.5 * (predicted[positive].mean() + (~predicted[~positive]).mean())

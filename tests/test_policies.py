@@ -214,12 +214,13 @@ class RecordingLookahead(Lookahead):
     def _trajectory(
         self,
         state: State,
+        current: frozenset[GroundAtom],
         ground: Sequence[GroundOperator],
         atoms: Sequence[GroundAtom],
         models: Models,
         rng: np.random.Generator,
     ) -> tuple[list[Action], float]:
-        actions, score = super()._trajectory(state, ground, atoms, models, rng)
+        actions, score = super()._trajectory(state, current, ground, atoms, models, rng)
         self.sampled.append((list(actions), score))  # a copy: the explorer pops its queue
         return actions, score
 

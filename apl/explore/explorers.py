@@ -26,7 +26,7 @@ from typing import Protocol
 import numpy as np
 
 from apl.abstraction import abstract, all_ground_atoms
-from apl.learning.dataset import AtomDataset, LearnedInterpretation
+from apl.learning.dataset import AtomDataset, LearnedInterpretation, binary_entropy
 from apl.operators import GroundOperator, Operator, ground_operators, typed_tuples
 from apl.planning.bilevel import BilevelPlanner, Simulator
 from apl.structs import Action, Controller, GroundAtom, Predicate, State, Task
@@ -126,10 +126,11 @@ class Lookahead(_PlanFollower):
     def plan(self, state: State, models: Models, rng: np.random.Generator) -> list[Action]:
         ground = ground_operators(models.operators, state.objects)
         atoms = all_ground_atoms(models.predicates, state.objects)
+        start = abstract(state, models.predicates, models.interpretation)
         best: list[Action] = []
         best_score = -np.inf
         for _ in range(self.max_trajs):
-            actions, score = self._trajectory(state, ground, atoms, models, rng)
+            actions, score = self._trajectory(state, start, ground, atoms, models, rng)
             if actions and score > best_score:
                 best, best_score = actions, score
         return best
@@ -137,15 +138,20 @@ class Lookahead(_PlanFollower):
     def _trajectory(
         self,
         state: State,
+        current: frozenset[GroundAtom],
         ground: Sequence[GroundOperator],
         atoms: Sequence[GroundAtom],
         models: Models,
         rng: np.random.Generator,
     ) -> tuple[list[Action], float]:
+        """One sampled trajectory from ``state`` (abstracted as ``current``) and its score.
+
+        Each visited state is classified once: its probabilities give both its entropy
+        (the score) and its abstraction (where the next step's operators apply).
+        """
         actions: list[Action] = []
         score = 0.0
         for _ in range(self.max_horizon):
-            current = abstract(state, models.predicates, models.interpretation)
             applicable = [op for op in ground if op.applicable(current)]
             if not applicable:
                 break
@@ -159,7 +165,9 @@ class Lookahead(_PlanFollower):
                 break
             state = nxt
             actions.append(action)
-            score += float(models.interpretation.entropy(state, atoms).sum())
+            proba = models.interpretation.proba(state, atoms)
+            score += float(binary_entropy(proba).sum())
+            current = frozenset(a for a, p in zip(atoms, proba, strict=True) if p > 0.5)
         return actions, score
 
 

@@ -65,8 +65,9 @@ log = logging.getLogger(__name__)
 
 Params = list[torch.Tensor]
 
-#: the optimisers ``MLPEnsemble(solver=...)`` accepts
-SOLVERS = ("lbfgs", "adam")
+#: the optimisers ``MLPEnsemble(solver=...)`` accepts, with their default iteration caps
+DEFAULT_MAX_ITER = {"lbfgs": 1000, "adam": 4000}
+SOLVERS = tuple(DEFAULT_MAX_ITER)
 
 #: training steps between two looks at the members' losses (see MLPEnsemble._train)
 _CHECK_EVERY = 50
@@ -77,8 +78,15 @@ class MLPEnsemble:
 
     Hyperparameters (defaults chosen on PickPlace1D's expert-labelled demonstration states):
 
-    * ``max_iter``: full-batch Adam steps. The paper's 100,000 takes minutes per retraining
-      on two cores; on PickPlace1D every member fits its training set within 4,000.
+    * ``solver``: ``"lbfgs"`` (default), each member its own L-BFGS
+      (:mod:`apl.learning.lbfgs`), or ``"adam"``, full-batch Adam at ``learning_rate``.
+      On the Covers training set of a 400-transition run (261 rows) Adam's 4,000 steps
+      (4-5 s) left a mean training loss of 0.19 and a balanced held-out accuracy of 0.88;
+      L-BFGS reached 0.95-0.97 in 400 iterations (1.3 s) and 0.995-0.999 in 1,000
+      (docs/performance.md). ``history``: the L-BFGS memory, in curvature pairs.
+    * ``max_iter``: the solver's iteration cap; None takes the solver's default
+      (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 1,000 iterations). The paper's
+      100,000 Adam steps take minutes per retraining on two cores.
     * ``tol``: stop once every member's loss on every one of its training rows is below
       this: each member then gives every training example a probability within
       1 - exp(-tol) of its label, so the ensemble's entropy there stays below the query
@@ -114,7 +122,7 @@ class MLPEnsemble:
         n_members: int = 10,
         hidden: Sequence[int] = (32, 32),
         learning_rate: float = 1e-3,
-        max_iter: int = 4000,
+        max_iter: int | None = None,
         patience: int = 500,
         min_improvement: float = 1e-4,
         tol: float = 0.005,
@@ -153,10 +161,10 @@ class MLPEnsemble:
         Member i's first attempt uses seed ``seed + i`` (as the authors' code does); its
         attempt t uses ``seed + i + t * n_members``, so results depend on the seed only.
         """
-        if min(self.n_members, self.max_tries, self.max_iter, self.warm_iter) < 1:
-            raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
+            raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
         if self.history < 1:
             raise ValueError(f"history must be at least 1, got {self.history}")
         if self.common_per_rare is not None and not self.common_per_rare > 0:
@@ -204,6 +212,9 @@ class MLPEnsemble:
         self.train_loss_ = losses[keep]
         return self
 
+    def _max_iter(self) -> int:
+        return self.max_iter if self.max_iter is not None else DEFAULT_MAX_ITER[self.solver]
+
     def _continue(self, X: FloatArray, y: NDArray[np.int_]) -> bool:
         """Warm start: train the current members further; False (and nothing changed)
         when one of them then fails, so the caller trains from scratch instead.
@@ -246,7 +257,8 @@ class MLPEnsemble:
         steps = 0
         for start in range(0, len(todo), size):
             part = slice(start, start + size)
-            batch, n_steps = self._train(self._init(seeds[part]), Xs[part], ys[part], self.max_iter)
+            init = self._init(seeds[part])
+            batch, n_steps = self._train(init, Xs[part], ys[part], self._max_iter())
             params.append(batch)
             steps = max(steps, n_steps)
         self.n_iter_ += steps
