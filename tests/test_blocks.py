@@ -203,7 +203,7 @@ def test_the_relational_columns_reach_the_plugin_min_max_scaled(blocks: Blocks) 
     """The plugin sees a predicate's relational columns stretched to [0, 1] over its
     training rows (its own columns as they are), on fit and on every prediction; a
     predicate without such columns gets the factory's plugin unwrapped, and a warm copy
-    keeps the wrapper."""
+    keeps the wrapper and the first fit's scaling."""
     seen: list[np.ndarray] = []
 
     class Spy:
@@ -243,6 +243,8 @@ def test_the_relational_columns_reach_the_plugin_min_max_scaled(blocks: Blocks) 
     np.testing.assert_allclose(seen[-1], fitted)
     warm = classifier.warm_copy()
     assert warm is not None and type(warm.plugin) is type(classifier.plugin)
+    warm.fit(X[: len(X) // 2], y[: len(y) // 2])  # continues on the first fit's scaling
+    np.testing.assert_allclose(seen[-1], fitted[: len(X) // 2])
     assert isinstance(new_classifier(factory, 0, SYMBOLS.holding.types).plugin, Spy)
 
 

@@ -104,7 +104,10 @@ class RelationalScaling:
         self.start = start
 
     def fit(self, X: FloatArray, y: NDArray[np.int_]) -> RelationalScaling:
-        self.low_, self.scale_ = column_scaling(X[:, self.start :], 0.0)
+        # a warm-starting plugin continues from its last fit: keep that fit's scaling, so
+        # the inputs it continues on mean what they meant (it rescales its own inputs)
+        if not (getattr(self.plugin, "warm_start", False) and hasattr(self, "low_")):
+            self.low_, self.scale_ = column_scaling(X[:, self.start :], 0.0)
         self.plugin.fit(self._scaled(X), y)  # type: ignore[attr-defined]
         return self
 
