@@ -20,6 +20,12 @@ A run whose sweep went away (its client stopped) stops itself at its next checkp
 Tasks report progress as Dask events (topic :data:`TOPIC`), which the client turns into
 the live view of runs done, running and failed; the summary is written to
 ``OUT/sweep.json``.
+
+With a results folder (:mod:`apl.results`, ``apl sweep --results results``) the grid
+accumulates across sessions: a cell already in the results folder with the same config
+is not submitted at all (:func:`split_results`), and each run is added to the folder by
+the client as soon as its task ends done (``on_record`` of :func:`run_sweep`), so a sweep
+stopped half-way keeps every cell it finished.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ from apl.config import APPROACHES, LearnConfig
 from apl.io import atomic_write_json
 from apl.loop import Run, build, run_log
 from apl.registry import Registry
+from apl.results import ResultsError, add, cell_path, check_same
 
 TOPIC = "apl-sweep"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -296,12 +303,16 @@ def run_sweep(
     plugin_dirs: Sequence[str] = (),
     on_status: Callable[[Status], None] | None = None,
     refresh_s: float = 0.5,
+    on_record: Callable[[Cell, dict[str, Any]], dict[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """Submit every cell, follow them to the end, and return one record per cell, in order.
 
     ``on_status`` is called every ``refresh_s`` seconds with the counts. A run counts as
     running from its first progress event until its task ends, while the worker that
     sent the event is alive; a run whose worker died waits until another picks it up.
+    ``on_record`` is called in the client with each cell's record as its task ends (not
+    at the sweep's end, so that what it keeps survives a sweep stopped later); the fields
+    it returns are added to the record.
     """
     start = time.perf_counter()
     status = Status(len(cells))
@@ -325,7 +336,10 @@ def run_sweep(
         while True:
             for cell, future in zip(cells, futures, strict=True):
                 if cell.key not in records and future.done():
-                    records[cell.key] = _record(future)
+                    record = _record(future)
+                    if on_record is not None:
+                        record = {**record, **on_record(cell, record)}
+                    records[cell.key] = record
             alive = set(client.nthreads())
             latest = dict(events)  # the handler adds to ``events`` from the client's thread
             running = [m for d, m in latest.items() if keys[d] not in records]
@@ -360,6 +374,55 @@ def _record(future: Future) -> dict[str, Any]:
 def cell_fields(cell: Cell) -> dict[str, Any]:
     c = cell.config
     return {"domain": c.domain, "approach": c.approach, "seed": c.seed, "run": cell.name}
+
+
+def split_results(cells: Sequence[Cell], results: Path) -> tuple[list[Cell], list[Cell]]:
+    """(cells to run, cells whose results are already in ``results``).
+
+    A cell is in the results folder when its folder there holds a run of the same config;
+    one with another config is refused (:func:`apl.results.check_same`), as ``expand``
+    refuses a run directory with another config.
+    """
+    todo: list[Cell] = []
+    there: list[Cell] = []
+    for cell in cells:
+        try:
+            same = check_same(cell_path(results, cell.config), cell.config)
+        except ResultsError as err:
+            raise SweepError(str(err)) from None
+        (there if same else todo).append(cell)
+    return todo, there
+
+
+def results_record(cell: Cell, results: Path) -> dict[str, Any]:
+    """The record of a cell skipped because its results are in ``results``."""
+    path = cell_path(results, cell.config)
+    return {
+        **cell_fields(cell),
+        "status": "done",
+        "action": "in results",
+        "results": str(path),
+        "final": last_metrics(path),
+    }
+
+
+def add_to_results(results: Path) -> Callable[[Cell, dict[str, Any]], dict[str, Any]]:
+    """An ``on_record`` for :func:`run_sweep`: each done run goes into ``results``.
+
+    A run that cannot be added (its cell appeared there meanwhile, from another sweep)
+    keeps its record done, with the reason under ``results_error``: the run itself is
+    fine and stays in OUT, from where ``apl results add`` can take it.
+    """
+
+    def on_record(cell: Cell, record: dict[str, Any]) -> dict[str, Any]:
+        if record["status"] != "done":
+            return {}
+        try:
+            return {"results": str(add(cell.run_dir, results))}
+        except (ResultsError, OSError) as err:
+            return {"results_error": str(err)}
+
+    return on_record
 
 
 def write_summary(out: Path, records: Sequence[dict[str, Any]], wall_s: float) -> Path:

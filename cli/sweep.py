@@ -6,6 +6,7 @@ import logging
 import os
 import sys
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,7 +19,7 @@ from .app import app
 from .common import PluginsOption, registry
 
 if TYPE_CHECKING:
-    from apl.sweep import Status
+    from apl.sweep import Cell, Status
 
 
 @app.command()
@@ -29,6 +30,10 @@ def sweep(
     ),
     seeds: str = typer.Option("0-9", help="Seeds: 0-9, 3 or 0,2,5-7."),
     out: Path = typer.Option(Path("runs/sweep"), help="Folder of the runs and sweep.json."),
+    results: Path = typer.Option(
+        None,
+        help="Results folder (e.g. results): skip cells already there, add each as it ends.",
+    ),
     scheduler: str = typer.Option(
         None,
         help="A running Dask scheduler, tcp://HOST:PORT (default: a local cluster).",
@@ -52,13 +57,23 @@ def sweep(
     config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
     plugins: list[Path] = PluginsOption,
 ) -> None:
-    """Run every (domain, approach, seed) cell; re-running skips done runs, resumes stopped."""
+    """Run every (domain, approach, seed) cell; re-running skips done runs, resumes stopped.
+
+    With --results, a cell whose results are already in that folder (same config) is not
+    run, and each run that ends is added there at once (see apl/results.py).
+    """
     # imported here, not at the top: Dask and torch take seconds to import, which every
     # other apl command (and --help) would pay for
-    import dask
-    from distributed import Client, LocalCluster
-
-    from apl.sweep import check_plugins, expand, parse_list, parse_seeds, run_sweep, write_summary
+    from apl.sweep import (
+        add_to_results,
+        check_plugins,
+        expand,
+        parse_list,
+        parse_seeds,
+        results_record,
+        split_results,
+        write_summary,
+    )
 
     given = {
         k: v
@@ -85,8 +100,43 @@ def sweep(
     )
     plugin_dirs = [str(p.resolve()) for p in plugins or []]
     check_plugins(cells, registry(plugins))
+    kept: list[dict[str, Any]] = []
+    if results is not None:
+        cells, there = split_results(cells, results)
+        kept = [results_record(c, results) for c in there]
+        typer.echo(f"sweep: {len(there)} cells already in {results}, skipped", err=True)
     typer.echo(f"sweep: {len(cells)} runs into {out}", err=True)
     start = time.perf_counter()
+    on_record = add_to_results(results) if results is not None else None
+    records = _run(cells, plugin_dirs, scheduler, workers, on_record) if cells else []
+    out.mkdir(parents=True, exist_ok=True)
+    path = write_summary(out, kept + records, time.perf_counter() - start)
+    failed = [r for r in records if r["status"] == "failed"]
+    for record in failed:
+        typer.echo(f"  failed {record['run']}: {record['error']}", err=True)
+    for record in records:
+        if "results_error" in record:
+            typer.echo(f"  not added {record['run']}: {record['results_error']}", err=True)
+    added = sum("results" in r for r in records)
+    into = f", {added} added to {results}" if results is not None else ""
+    typer.echo(f"{len(records) - len(failed)} done, {len(failed)} failed{into}; summary in {path}")
+    if failed:
+        raise typer.Exit(1)
+
+
+def _run(
+    cells: list[Cell],
+    plugin_dirs: list[str],
+    scheduler: str | None,
+    workers: int | None,
+    on_record: Callable[[Cell, dict[str, Any]], dict[str, Any]] | None,
+) -> list[dict[str, Any]]:
+    """The cells' records, run on the given scheduler or a local cluster started here."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    from apl.sweep import run_sweep
+
     with ExitStack() as stack:
         if scheduler is not None:
             client = stack.enter_context(Client(scheduler, timeout="30s"))
@@ -103,17 +153,11 @@ def sweep(
                 )
             )
             client = stack.enter_context(Client(cluster))
-        records = run_sweep(client, cells, plugin_dirs, on_status=_LiveView())
+        records = run_sweep(client, cells, plugin_dirs, on_status=_LiveView(), on_record=on_record)
         # A worker that imported torch takes seconds to exit (1.2 s for torch alone, here),
         # past which the nanny kills it with a warning; the results are in by then.
         logging.getLogger("distributed.nanny").setLevel(logging.ERROR)
-    path = write_summary(out, records, time.perf_counter() - start)
-    failed = [r for r in records if r["status"] == "failed"]
-    for record in failed:
-        typer.echo(f"  failed {record['run']}: {record['error']}", err=True)
-    typer.echo(f"{len(records) - len(failed)} done, {len(failed)} failed; summary in {path}")
-    if failed:
-        raise typer.Exit(1)
+    return records
 
 
 def _usable_cores() -> int:

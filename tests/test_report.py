@@ -154,7 +154,7 @@ def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_d
     conditions = {(r["domain"], r["condition"]) for r in rows}
     assert ("pickplace1d", "main (mlp)") not in conditions  # variants have their own figures
     assert {("pickplace1d", "no-actions"), ("blocks", "ask-all")} <= conditions
-    checked = 0
+    checked = clipped = 0
     for row in rows:
         runs = sorted((runs_root / row["domain"] / row["condition"]).glob("seed*"))
         x = float(row["transitions"])
@@ -164,13 +164,18 @@ def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_d
             if x <= lines[-1]["transitions"]:
                 values.append([m for m in lines if m["transitions"] <= x][-1][row["metric"]])
         assert int(row["n"]) == len(values)
+        assert int(row["seeds"]) == len(runs)
         assert float(row["mean"]) == pytest.approx(np.mean(values), rel=1e-5)
         if len(values) > 1:
             half = stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1)
             half /= math.sqrt(len(values))
-            assert float(row["high"]) == pytest.approx(np.mean(values) + half, rel=1e-5, abs=1e-9)
+            top = TASKS if row["metric"] == "solved" else math.inf  # the band is clipped
+            high, low = min(np.mean(values) + half, top), max(np.mean(values) - half, 0.0)
+            assert float(row["high"]) == pytest.approx(high, rel=1e-5, abs=1e-9)
+            assert float(row["low"]) == pytest.approx(low, rel=1e-5, abs=1e-9)
+            clipped += float(row["high"]) == TASKS or float(row["low"]) == 0.0
         checked += 1
-    assert checked > 50
+    assert checked > 50 and clipped > 5
     noisy = read_csv(out / "noisy_labels.csv")
     assert {r["condition"] for r in noisy} == {"main", "main (label noise 0.05)"}
     no_actions = [r for r in rows if r["condition"] == "no-actions" and r["metric"] == "solved"]

@@ -22,6 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from apl.learning.dataset import binary_entropy
 from apl.report.runs import RunData
 
 POSITIVE, NEGATIVE = "#2ca02c", "#d62728"
@@ -44,8 +45,14 @@ def pick(files: Sequence[Path], k: int = 4) -> list[Path]:
 
 
 def load(path: Path) -> dict[str, Any]:
+    """A snapshot's arrays; ``mean`` as float64, and ``entropy`` computed from it where the
+    file has none (a results cell's snapshots: :func:`apl.results.compact_snapshot`)."""
     with np.load(path, allow_pickle=False) as data:
-        return {key: data[key] for key in data.files}
+        snap = {key: data[key] for key in data.files}
+    snap["mean"] = snap["mean"].astype(np.float64)
+    if "entropy" not in snap:
+        snap["entropy"] = binary_entropy(snap["mean"])
+    return snap
 
 
 def figure(run: RunData, files: Sequence[Path]) -> Figure:

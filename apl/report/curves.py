@@ -16,7 +16,14 @@ one point, its final score, as in the paper's figure.
 
 The band is mean ± t(0.975, n - 1) · s / √n, with s the sample standard deviation over
 seeds; with one run there is no band (NaN in the CSV). The t quantile comes from SciPy,
-which scikit-learn, a dependency of apl, requires.
+which scikit-learn, a dependency of apl, requires. With few seeds the band reaches past
+what the metric can be (below 0 solved, above the number of tasks), so it is clipped to
+the metric's range (:func:`curve`'s ``upper``; every metric is a count, so >= 0), in the
+CSV as in the figures: a band is a statement about where the mean can be.
+
+A curve also knows its condition's number of runs (``seeds``) and how far all of them
+reach (``full_until``): the figures draw each line only where every one of its seeds
+counts, so the seed count in the legend holds along the whole line.
 """
 
 from __future__ import annotations
@@ -44,6 +51,23 @@ class Curve:
     low: np.ndarray
     high: np.ndarray
     n: np.ndarray
+    #: the condition's runs (seeds) in this domain
+    seeds: int
+
+    @property
+    def full_until(self) -> float:
+        """The last transitions count at which every one of the seeds has a value."""
+        full = self.x[self.n == self.seeds]
+        return float(full[-1]) if len(full) else float(self.x[0])
+
+    @property
+    def single_point(self) -> bool:
+        """One evaluation point (No Actions: every evaluation at 0 transitions)."""
+        return len(self.x) == 1
+
+    def at(self, x: float) -> int:
+        """The index of the last grid point at or before ``x`` (0 if none)."""
+        return max(int(np.searchsorted(self.x, x, side="right")) - 1, 0)
 
 
 def step_values(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -66,24 +90,34 @@ def t_interval(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return mean, mean - half, mean + half, n
 
 
-def curve(runs: Sequence[RunData], metric: str) -> Curve:
-    """The mean curve of ``metric`` over ``runs`` (one domain and condition)."""
+def run_values(runs: Sequence[RunData], metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """(the common grid, one row of step values per run, NaN past a run's end)."""
     series = [r.series(metric) for r in runs]
     grid = np.unique(np.concatenate([x for x, _ in series]))
-    values = np.stack([step_values(x, y, grid) for x, y in series])
+    return grid, np.stack([step_values(x, y, grid) for x, y in series])
+
+
+def curve(runs: Sequence[RunData], metric: str, upper: float | None = None) -> Curve:
+    """The mean curve of ``metric`` over ``runs`` (one domain and condition), its band
+    clipped to [0, ``upper``] (no upper bound when None)."""
+    grid, values = run_values(runs, metric)
     mean, low, high, n = t_interval(values)
-    return Curve(runs[0].domain, runs[0].condition, metric, grid, mean, low, high, n)
+    low, high = np.maximum(low, 0.0), high if upper is None else np.minimum(high, upper)
+    return Curve(runs[0].domain, runs[0].condition, metric, grid, mean, low, high, n, len(runs))
 
 
 def write_csv(path: Path, curves: Sequence[Curve]) -> None:
-    """Long form: one row per (domain, condition, metric, transitions)."""
+    """Long form: one row per (domain, condition, metric, transitions); ``seeds`` is the
+    condition's runs, ``n`` those that reach this point, ``low``/``high`` the clipped band."""
     with path.open("w", newline="") as handle:
         out = csv.writer(handle)
-        out.writerow(["domain", "condition", "metric", "transitions", "n", "mean", "low", "high"])
+        out.writerow(
+            ["domain", "condition", "metric", "transitions", "seeds", "n", "mean", "low", "high"]
+        )
         for c in curves:
             for i in range(len(c.x)):
                 out.writerow(
-                    [c.domain, c.condition, c.metric, f"{c.x[i]:g}", int(c.n[i])]
+                    [c.domain, c.condition, c.metric, f"{c.x[i]:g}", c.seeds, int(c.n[i])]
                     + [_number(v) for v in (c.mean[i], c.low[i], c.high[i])]
                 )
 

@@ -5,33 +5,42 @@ shows or which runs it would need. Conditions are defined in :mod:`apl.report.ru
 averaging in :mod:`apl.report.curves`.
 
 * ``main_results``: tasks solved and cumulative query cost against transitions, every
-  approach in the paper's setup (the paper's Figure 3, ``fig:main_results``);
+  approach in the paper's setup (the paper's Figure 3, ``fig:main_results``), each
+  domain over the range every approach reaches, bands clipped, seeds in the legend;
 * ``query_percentages``: Table 1, from the ``main`` runs;
-* ``failures``: planning and execution failures against transitions (appendix);
+* ``failures``: tasks solved, execution and planning failures as stacked bars at a few
+  budgets (appendix);
 * ``ensemble_ablation``: ``main`` with each classifier that was run (appendix);
 * ``noisy_transitions``, ``noisy_labels``: ``main`` against ``main`` with noise (appendix);
 * ``covers``: Figure 4 (``fig:exploration_over_time``) from one ``main`` run's snapshots;
-* ``runs.csv``: every run's last evaluation.
+* ``runs.csv``: every run's last evaluation, its evaluation time and (from a results
+  cell's summary.json, :mod:`apl.results`) its wall time.
+
+summary.md opens with the paper's claims, each with a verdict computed from the runs
+(:mod:`apl.report.claims`), and ends with every cell's wall time.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-from apl.report import covers, plots, tables
-from apl.report.curves import Curve, curve, write_csv
+import numpy as np
+
+from apl.report import claims, covers, plots, tables
+from apl.report.curves import Curve, curve, step_values, t_interval, write_csv
 from apl.report.runs import DEFAULTS, RunData, condition_order, load_runs
 
 #: the paper's order of domains; others follow alphabetically
 DOMAIN_ORDER = ("pickplace1d", "two_rooms", "blocks")
 MAIN_METRICS = (("solved", "tasks solved"), ("query_cost", "cumulative query cost"))
-FAILURE_METRICS = (
-    ("planning_failures", "planning failures"),
-    ("execution_failures", "execution failures"),
-)
+OUTCOME_METRICS = ("solved", "execution_failures", "planning_failures")
+#: the failure bars' budgets, as shares of the range every approach of a domain reaches
+BUDGET_SHARES = (0.0, 0.25, 0.5, 1.0)
 FINAL_KEYS = ("transitions", "solved", "tasks", "query_cost", "planning_failures",
               "execution_failures")  # fmt: skip
 
@@ -67,14 +76,17 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
         groups.setdefault((r.domain, r.condition), []).append(r)
     conditions = sorted({c for _, c in groups}, key=condition_order)
     colour = plots.colours(conditions)
-    curves: dict[plots.CurveKey, Curve] = {
-        (d, c, m): curve(members, m)
-        for (d, c), members in groups.items()
-        for m, _ in MAIN_METRICS + FAILURE_METRICS
-    }
-    md = [f"# Report on {len(runs)} runs\n", _runs_table(groups)]
     tasks = {r.final["tasks"] for r in runs}
-    top = {m: float(max(tasks)) for m in ("solved", "planning_failures", "execution_failures")}
+    top = {m: float(max(tasks)) for m in OUTCOME_METRICS}
+    curves: dict[plots.CurveKey, Curve] = {
+        (d, c, m): curve(members, m, upper=top.get(m))
+        for (d, c), members in groups.items()
+        for m, _ in MAIN_METRICS
+    }
+    md = [f"# Report on {_plural(len(runs), 'run')}\n", _runs_table(groups)]
+    md.append("## The paper's claims\n")
+    md += [v.markdown() for v in claims.verdicts(groups)]
+    md.append(claims.RULES)
     solved = f"tasks solved (of {min(tasks)})" if len(tasks) == 1 else "tasks solved"
     main_metrics = (("solved", solved), MAIN_METRICS[1])
 
@@ -93,7 +105,15 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
                   if (d, c, m) in curves]  # fmt: skip
         write_csv(out / f"{name}.csv", chosen)
         report.files.append(out / f"{name}.csv")
-        return f"![{title}]({name}.png)\n\nData: [{name}.csv]({name}.csv)\n\n" + _finals(chosen)
+        ends = {d: plots.common_range([c for c in chosen if c.domain == d]) for d in domains}
+        note = (
+            "Each domain is drawn over the transitions every line reaches with all its "
+            "seeds (in its title); the CSV holds every point, `n` the seeds that reach it. "
+            "Bands are clipped to what the metric can be.\n\n"
+        )
+        return f"![{title}]({name}.png)\n\n{note}Data: [{name}.csv]({name}.csv)\n\n" + _finals(
+            chosen, ends
+        )
 
     paper = [c for c in conditions if " (" not in c]
     md.append("## Main results\n")
@@ -102,7 +122,7 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     md.append("## Query percentages per predicate (main)\n")
     md.append(_query_table(runs, out, report))
     md.append("## Failure analysis\n")
-    md.append(figure("failures", "Failure analysis", paper, FAILURE_METRICS) if paper else
+    md.append(_failures(groups, paper, curves, float(max(tasks)), out, report) if paper else
               "No run in the paper's setup.\n")  # fmt: skip
     for name, title, wanted, hint in _VARIANTS:
         md.append(f"## {title}\n")
@@ -114,6 +134,7 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     md.append("## Covers over time (the paper's Figure 4)\n")
     md.append(_covers(runs, out, report))
     md.append(_runs_csv(runs, out, report))
+    md.append(_wall_times(groups))
     md.append(_METHOD)
     report.summary = out / "summary.md"
     report.summary.write_text("\n".join(md))
@@ -163,16 +184,134 @@ def _runs_table(groups: dict[tuple[str, str], list[RunData]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _finals(chosen: Sequence[Curve]) -> str:
-    """Each curve's value at its last grid point, as mean [95% band] over n runs."""
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _finals(chosen: Sequence[Curve], ends: dict[str, float | None]) -> str:
+    """Each curve's value at the end of its domain's common range (its own last point for
+    a one-point condition), as mean [clipped 95% band] over n runs."""
     lines = ["| domain | condition | metric | at transitions | n | mean [95% band] |",
              "|---|---|---|---:|---:|---|"]  # fmt: skip
     for c in chosen:
-        band = "" if c.n[-1] < 2 else f" [{c.low[-1]:.1f}, {c.high[-1]:.1f}]"
+        end = ends.get(c.domain)
+        i = len(c.x) - 1 if c.single_point or end is None else c.at(end)
+        x = c.x[i] if c.single_point or end is None else end  # the step function holds
+        band = "" if c.n[i] < 2 else f" [{c.low[i]:.1f}, {c.high[i]:.1f}]"
         lines.append(
-            f"| {c.domain} | {c.condition} | {c.metric} | {c.x[-1]:g} | {int(c.n[-1])} "
-            f"| {c.mean[-1]:.1f}{band} |"
+            f"| {c.domain} | {c.condition} | {c.metric} | {x:g} | {int(c.n[i])} "
+            f"| {c.mean[i]:.1f}{band} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+def _failures(
+    groups: dict[tuple[str, str], list[RunData]],
+    conds: Sequence[str],
+    curves: dict[plots.CurveKey, Curve],
+    tasks: float,
+    out: Path,
+    report: Report,
+) -> str:
+    """Stacked bars of solved / execution / planning failures at a few budgets per domain.
+
+    The budgets are 0, a quarter, half and all of the range every approach of the domain
+    reaches (:func:`plots.common_range`), so every bar of a row is at the same budget; a
+    condition whose runs do not all reach a budget (No Actions past 0) has no bar there.
+    """
+    domains = sorted({d for d, c in groups if c in conds}, key=_domain_order)
+    budgets: dict[str, list[float]] = {}
+    bars: dict[tuple[str, float], list[tuple[str, dict[str, float]]]] = {}
+    rows: list[list[Any]] = []
+    for d in domains:
+        end = plots.common_range([curves[(d, c, "solved")] for c in conds if (d, c) in groups])
+        budgets[d] = sorted({float(round(s * (end or 0.0))) for s in BUDGET_SHARES})
+        for budget in budgets[d]:
+            for c in conds:
+                members = groups.get((d, c))
+                if not members:
+                    continue
+                at = np.array([budget])
+                values = {
+                    m: np.array([step_values(*r.series(m), at)[0] for r in members])
+                    for m in OUTCOME_METRICS
+                }
+                if any(np.isnan(v).any() for v in values.values()):
+                    continue  # not every run reaches this budget
+                means: dict[str, float] = {}
+                for metric, column in values.items():
+                    mean, low, high, _n = t_interval(column[:, None])
+                    means[metric] = float(mean[0])
+                    rows.append([d, c, f"{budget:g}", len(members), metric, mean[0],
+                                 max(low[0], 0.0), min(high[0], tasks)])  # fmt: skip
+                bars.setdefault((d, budget), []).append((f"{c} ({len(members)})", means))
+    fig = plots.failure_figure(bars, domains, budgets, tasks, "Failure analysis")
+    report.files.append(plots.save(fig, out / "failures.png"))
+    path = out / "failures.csv"
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["domain", "condition", "transitions", "seeds", "outcome", "mean",
+                         "low", "high"])  # fmt: skip
+        for row in rows:
+            writer.writerow([*row[:5], *(_num(v) for v in row[5:])])
+    report.files.append(path)
+    return (
+        "Each evaluation task ends solved, in an execution failure (a plan was found but "
+        "did not reach the goal: a wrong goal predicate) or in a planning failure (no plan "
+        "within the budget); bars are means over seeds (in brackets) at 0, a quarter, half "
+        "and all of the transitions every approach reaches.\n\n"
+        "![Failure analysis](failures.png)\n\nData: [failures.csv](failures.csv)\n"
+    )
+
+
+def _num(value: float) -> str:
+    return "nan" if np.isnan(value) else f"{value:.6g}"
+
+
+def _cell_summary(run: RunData) -> dict[str, Any]:
+    """A results cell's summary.json (:mod:`apl.results`); empty for a plain run folder."""
+    path = run.path / "summary.json"
+    try:
+        data: dict[str, Any] = json.loads(path.read_text()) if path.is_file() else {}
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return {}
+    return data
+
+
+def _eval_s(run: RunData) -> float:
+    """The run's evaluations' time: each line's ``eval_s``, or ``wall_s`` as the loop
+    names it today (it is the evaluation's time, not the run's)."""
+    return sum(float(m.get("eval_s", m.get("wall_s")) or 0.0) for m in run.metrics)
+
+
+def _wall_s(run: RunData) -> float | None:
+    """The run's elapsed time: the loop's ``elapsed_s`` where it writes one, else the
+    results cell's summary.json; None for a plain run folder without either."""
+    if run.final.get("elapsed_s") is not None:
+        return float(run.final["elapsed_s"])
+    wall = _cell_summary(run).get("wall_s")
+    return None if wall is None else float(wall)
+
+
+def _wall_times(groups: dict[tuple[str, str], list[RunData]]) -> str:
+    """Every cell's wall time (minutes), seeds in order, and the evaluations' share."""
+    lines = [
+        "## Wall time of every cell\n",
+        "Minutes per seed, from each results cell's summary.json (or the loop's `elapsed_s`); "
+        "`?` where neither is there. Evaluation: the minutes the evaluations took, summed.\n",
+        "| domain | condition | transitions | seed: wall min (evaluation min) |",
+        "|---|---|---:|---|",
+    ]
+    for (d, c), members in sorted(
+        groups.items(), key=lambda kv: (_domain_order(kv[0][0]), condition_order(kv[0][1]))
+    ):
+        cells = []
+        for r in sorted(members, key=lambda r: r.config.seed):
+            wall = _wall_s(r)
+            shown = "?" if wall is None else f"{wall / 60:.1f}"
+            cells.append(f"{r.config.seed}: {shown} ({_eval_s(r) / 60:.1f})")
+        ends = sorted({int(r.final["transitions"]) for r in members})
+        lines.append(f"| {d} | {c} | {', '.join(map(str, ends))} | {'; '.join(cells)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -216,10 +355,14 @@ def _runs_csv(runs: Sequence[RunData], out: Path, report: Report) -> str:
     path = out / "runs.csv"
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["run", "domain", "condition", "seed", "evaluations", *FINAL_KEYS])
+        writer.writerow(["run", "domain", "condition", "seed", "evaluations", *FINAL_KEYS,
+                         "eval_s", "wall_s", "commit"])  # fmt: skip
         for r in sorted(runs, key=lambda r: (_domain_order(r.domain), r.condition, r.config.seed)):
+            wall = _wall_s(r)
             writer.writerow([r.path, r.domain, r.condition, r.config.seed, len(r.metrics),
-                             *(r.final[k] for k in FINAL_KEYS)])  # fmt: skip
+                             *(r.final[k] for k in FINAL_KEYS), f"{_eval_s(r):.1f}",
+                             "" if wall is None else f"{wall:.1f}",
+                             _cell_summary(r).get("commit") or ""])  # fmt: skip
     report.files.append(path)
     return "## Runs\n\nEvery run's last evaluation: [runs.csv](runs.csv)\n"
 
@@ -231,5 +374,9 @@ label noise or transition noise; its runs (seeds) are averaged. Each run's metri
 step function of transitions (at x, its last evaluation at or before x); the curves are
 read on the union of all the runs' evaluation points, and past a run's last evaluation
 the run no longer counts (the CSVs' `n`). Bands are 95% t-confidence intervals,
-mean ± t(0.975, n-1)·s/√n. A condition that takes no transitions (No Actions) is one point.
+mean ± t(0.975, n-1)·s/√n, clipped to what the metric can be (0 to the number of tasks for
+tasks solved, at least 0 for query cost). In each domain the lines are drawn over the
+transitions every line reaches with all its seeds, the same range for every approach;
+the legend gives each line's seeds. A condition that takes no transitions (No Actions) is
+one point.
 """

@@ -1,0 +1,261 @@
+"""The results folder: finished runs' small files, one folder per grid cell, kept in git.
+
+Run directories (``runs/...``) do not outlive a session and hold megabytes of checkpoint;
+the study has to accumulate run by run across sessions. So a finished run's few files
+that ``apl report`` reads are copied into ``RESULTS/<domain>/<cell>/seed<k>/``::
+
+    config.json      the run's LearnConfig, as the run wrote it
+    metrics.jsonl    one line per evaluation, as the run wrote it
+    learned/domain.pddl   the final learned operators (Table 1 reads its predicates)
+    snapshots/*.npz  Covers snapshots, only for ``main`` runs in the paper's setup (the
+                     Covers figure reads no others), compacted: see :func:`compact_snapshot`
+    summary.json     wall time, transitions, final solved, query cost, build commit
+
+and nothing else (no checkpoint, no log, no learned problems). ``<cell>`` is the
+approach, with the departures from the paper's setup appended (``main-mlp`` for the
+single-MLP ablation; see :func:`cell_name`), so each line of a figure is one folder.
+
+A cell is written into a hidden temporary folder beside its place and renamed into it,
+so a killed ``apl results add`` leaves either the whole cell or none of it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from apl.config import LearnConfig
+from apl.io import atomic_write_json
+from apl.loop import read_config
+
+DEFAULTS = LearnConfig()
+#: the files of a finished run that a results cell keeps (snapshots and summary aside)
+KEPT = ("config.json", "metrics.jsonl", "learned/domain.pddl")
+_LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) ")
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+
+
+class ResultsError(ValueError):
+    """A run that cannot go into the results folder; the message is one line saying why."""
+
+
+def cell_name(config: LearnConfig) -> str:
+    """The cell folder of a run: its approach, then each departure from the paper's setup.
+
+    The departures are the three settings the paper varies (classifier, label noise,
+    transition noise), as in :func:`apl.report.runs.condition`: ``main``, ``main-mlp``,
+    ``main-label-noise-0.05``. Runs differing in anything else (budget, tasks) share a
+    cell name, and the results folder holds one of them per seed (see :func:`check_same`).
+    """
+    parts = [config.approach]
+    if config.classifier != DEFAULTS.classifier:
+        parts.append(_UNSAFE.sub("_", config.classifier).strip("_.") or "classifier")
+    if config.label_noise > 0:
+        parts.append(f"label-noise-{config.label_noise:g}")
+    if config.transition_noise > 0:
+        parts.append(f"transition-noise-{config.transition_noise:g}")
+    return "-".join(parts)
+
+
+def cell_path(results: Path, config: LearnConfig) -> Path:
+    """``RESULTS/<domain>/<cell>/seed<k>``."""
+    return results / config.domain / cell_name(config) / f"seed{config.seed}"
+
+
+def missing(run_dir: Path) -> list[str]:
+    """What a finished run has and ``run_dir`` lacks; empty when the run is finished."""
+    if not run_dir.is_dir():
+        return [f"the folder {run_dir}"]
+    lacking = [name for name in KEPT if not (run_dir / name).is_file()]
+    metrics = run_dir / "metrics.jsonl"
+    if metrics.is_file() and not metrics.read_text().strip():
+        lacking.append("an evaluation in metrics.jsonl")
+    checkpoint = run_dir / "checkpoint.json"
+    if not checkpoint.is_file():
+        lacking.append("checkpoint.json")
+    else:
+        try:
+            done = bool(json.loads(checkpoint.read_text())["progress"]["done"])
+        except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError):
+            lacking.append("a readable checkpoint.json")
+        else:
+            if not done:
+                lacking.append("its end (checkpoint.json says done: false; resume it)")
+    return lacking
+
+
+def check_same(cell: Path, config: LearnConfig) -> bool:
+    """Whether ``cell`` holds a run of ``config``: False when absent, an error when other.
+
+    A results cell with another config (another budget, say) is not silently kept or
+    replaced: it would mix two experiments in one line of the figures.
+    """
+    path = cell / "config.json"
+    if not path.is_file():
+        return False
+    stored = json.loads(path.read_text())
+    wanted = json.loads(json.dumps(config.to_json()))
+    differ = sorted(k for k in stored.keys() | wanted.keys() if stored.get(k) != wanted.get(k))
+    if differ:
+        changes = ", ".join(f"{k}: {stored.get(k)!r} there, {wanted.get(k)!r} now" for k in differ)
+        raise ResultsError(
+            f"{cell} holds a run with another config ({changes}); remove that cell "
+            "(git rm -r) or use its config"
+        )
+    return True
+
+
+def add(run_dir: Path, results: Path, replace: bool = False) -> Path:
+    """Copy the finished run in ``run_dir`` into its cell of ``results``; returns the cell.
+
+    Refuses an unfinished run (naming what it lacks) and a cell already there, unless
+    ``replace``.
+    """
+    lacking = missing(run_dir)
+    if lacking:
+        raise ResultsError(f"{run_dir} is not a finished run: it lacks {', '.join(lacking)}")
+    config = read_config(run_dir)
+    cell = cell_path(results, config)
+    if cell.exists() and not replace:
+        raise ResultsError(f"{cell} already holds this cell; pass --replace to overwrite it")
+    cell.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=cell.parent, prefix=f".{cell.name}.", suffix=".tmp"))
+    try:
+        for name in KEPT:
+            (staging / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(run_dir / name, staging / name)
+        if cell_name(config) == "main":  # the Covers figure reads main's snapshots only
+            for snap in sorted((run_dir / "snapshots").glob("*_ep*.npz")):
+                (staging / "snapshots").mkdir(exist_ok=True)
+                (staging / "snapshots" / snap.name).write_bytes(compact_snapshot(snap))
+        atomic_write_json(staging / "summary.json", summary(run_dir, config))
+        if cell.exists():
+            shutil.rmtree(cell)
+        os.replace(staging, cell)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return cell
+
+
+def compact_snapshot(path: Path) -> bytes:
+    """A snapshot with what the Covers figure reads, a third of its size.
+
+    The classifier's mean is kept as float16 (a figure and a 4-decimal CSV need no more)
+    and its entropy dropped: it is the binary entropy of the mean, which
+    :mod:`apl.report.covers` computes when the file lacks it. About 6 kB instead of 20.
+    """
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files if key != "entropy"}
+    arrays["mean"] = arrays["mean"].astype(np.float16)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
+    """The cell's summary.json: what a reader of the results wants without opening metrics.
+
+    ``wall_s`` is the run's elapsed time: the last evaluation's ``elapsed_s`` where the
+    loop writes one, else the span of the run's log.txt, else checkpoint.json's time less
+    config.json's; ``wall_source`` says which. A resumed run's span includes the time it
+    was stopped. ``eval_s`` is the evaluations' time, summed (each line's ``eval_s``, or
+    ``wall_s``, the name the loop gives it today).
+    """
+    metrics = read_metrics(run_dir)
+    final = metrics[-1]
+    wall, source = run_wall_s(run_dir, metrics)
+    commit, dirty = build_commit()
+    return {
+        "domain": config.domain,
+        "cell": cell_name(config),
+        "approach": config.approach,
+        "seed": config.seed,
+        "episodes": final["episode"],
+        "transitions": final["transitions"],
+        "evaluations": len(metrics),
+        "tasks": final["tasks"],
+        "solved": final["solved"],
+        "query_cost": final["query_cost"],
+        "wall_s": None if wall is None else round(wall, 1),
+        "wall_source": source,
+        "eval_s": round(sum(eval_seconds(m) for m in metrics), 1),
+        "commit": commit,
+        "commit_dirty": dirty,
+        "source": str(run_dir.resolve()),
+        "added": datetime.now().astimezone().isoformat(timespec="seconds"),
+    }
+
+
+def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
+    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+    return [json.loads(line) for line in lines if line.strip()]
+
+
+def eval_seconds(line: dict[str, Any]) -> float:
+    """One evaluation's time: ``eval_s`` when the loop writes it, else today's ``wall_s``."""
+    value = line.get("eval_s", line.get("wall_s"))
+    return float(value) if value is not None else 0.0
+
+
+def run_wall_s(run_dir: Path, metrics: list[dict[str, Any]]) -> tuple[float | None, str]:
+    """The run's elapsed seconds and where they come from (see :func:`summary`)."""
+    if metrics and metrics[-1].get("elapsed_s") is not None:
+        return float(metrics[-1]["elapsed_s"]), "metrics elapsed_s"
+    log = run_dir / "log.txt"
+    if log.is_file():
+        times = [m.group(1) for m in map(_LOG_TIME.match, log.read_text().splitlines()) if m]
+        if len(times) >= 2:
+            fmt = "%Y-%m-%d %H:%M:%S,%f"
+            span = datetime.strptime(times[-1], fmt) - datetime.strptime(times[0], fmt)
+            return span.total_seconds(), "log.txt span"
+    start, end = run_dir / "config.json", run_dir / "checkpoint.json"
+    if start.is_file() and end.is_file():
+        return end.stat().st_mtime - start.stat().st_mtime, "file times"
+    return None, "unknown"
+
+
+def build_commit() -> tuple[str | None, bool | None]:
+    """apl's ``git rev-parse --short HEAD`` and whether tracked files differ from it.
+
+    The commit is the build that added the cell (a sweep adds each cell as it finishes,
+    with the build that ran it); None outside a git checkout.
+    """
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
+            text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+            capture_output=True, text=True, timeout=30, check=True,
+        ).stdout  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+    return head or None, bool(status.strip())
+
+
+@dataclass(frozen=True)
+class CellSize:
+    """The results folder's cells and bytes, for the note that states its size."""
+
+    cells: int
+    bytes: int
+
+
+def size(results: Path) -> CellSize:
+    cells = sum(1 for _ in results.rglob("summary.json")) if results.is_dir() else 0
+    total = sum(p.stat().st_size for p in results.rglob("*") if p.is_file()) if cells else 0
+    return CellSize(cells, total)
