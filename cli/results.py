@@ -30,7 +30,8 @@ def add(
         cell = store.add(run, results, replace=replace)
         typer.echo(f"  {run} -> {cell}", err=True)
     total = store.size(results)
-    typer.echo(f"{len(runs)} added; {results}: {total.cells} cells, {total.bytes / 1e6:.2f} MB")
+    cells = f"{total.cells} cell{'' if total.cells == 1 else 's'}"
+    typer.echo(f"{len(runs)} added; {results}: {cells}, {total.bytes / 1e6:.2f} MB")
 
 
 @results_app.command("list")
@@ -40,7 +41,6 @@ def list_cells(results: Path = ResultsOption) -> None:
 
     if not results.is_dir():
         raise FileNotFoundError(f"{results} does not exist; add runs with `apl results add`")
-    total_bytes = 0
     cells = sorted(results.rglob("summary.json"))
     for path in cells:
         s = json.loads(path.read_text())
@@ -50,4 +50,4 @@ def list_cells(results: Path = ResultsOption) -> None:
             f"{s['solved']}/{s['tasks']} solved  query cost {s['query_cost']}  {wall}"
         )
     total_bytes = sum(p.stat().st_size for p in results.rglob("*") if p.is_file())
-    typer.echo(f"{len(cells)} cells, {total_bytes / 1e6:.2f} MB")
+    typer.echo(f"{len(cells)} cell{'' if len(cells) == 1 else 's'}, {total_bytes / 1e6:.2f} MB")

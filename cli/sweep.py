@@ -104,8 +104,8 @@ def sweep(
     if results is not None:
         cells, there = split_results(cells, results)
         kept = [results_record(c, results) for c in there]
-        typer.echo(f"sweep: {len(there)} cells already in {results}, skipped", err=True)
-    typer.echo(f"sweep: {len(cells)} runs into {out}", err=True)
+        typer.echo(f"sweep: {_plural(len(there), 'cell')} already in {results}, skipped", err=True)
+    typer.echo(f"sweep: {_plural(len(cells), 'run')} into {out}", err=True)
     start = time.perf_counter()
     on_record = add_to_results(results) if results is not None else None
     records = _run(cells, plugin_dirs, scheduler, workers, on_record) if cells else []
@@ -158,6 +158,10 @@ def _run(
         # past which the nanny kills it with a warning; the results are in by then.
         logging.getLogger("distributed.nanny").setLevel(logging.ERROR)
     return records
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _usable_cores() -> int:

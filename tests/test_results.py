@@ -76,7 +76,7 @@ def test_add_keeps_only_a_finished_run_s_small_files(runs: list[Path], tmp_path:
             assert np.abs(snap["mean"] - whole["mean"]).max() < 1e-3
         assert (cell / name).stat().st_size * 2 < (runs[0] / name).stat().st_size
     assert sum(p.stat().st_size for p in cell.rglob("*") if p.is_file()) < 60_000
-    assert "1 added" in done.stdout and "1 cells" in done.stdout
+    assert "1 added" in done.stdout and "1 cell," in done.stdout
     # the same cell again is refused, and replaced when asked
     again = one_line_error(apl_here("results", "add", runs[0], "--results", results))
     assert "already holds this cell" in again and "--replace" in again
@@ -114,7 +114,7 @@ def test_sweep_adds_each_cell_and_skips_it_the_second_time(tmp_path: Path) -> No
     # a second sweep into a fresh OUT runs nothing: the cell is in the results folder
     second = apl_here(*args, "--out", tmp_path / "again")
     assert second.returncode == 0, second.stderr
-    assert "1 cells already in" in second.stderr and "sweep: 0 runs" in second.stderr
+    assert "1 cell already in" in second.stderr and "sweep: 0 runs" in second.stderr
     assert not (tmp_path / "again" / "pickplace1d").exists()  # no run started
     (record,) = json.loads((tmp_path / "again" / "sweep.json").read_text())["cells"]
     assert record["action"] == "in results" and record["final"]["transitions"] == 12
@@ -128,8 +128,12 @@ def test_report_builds_from_the_results_folder(runs: list[Path], tmp_path: Path)
     results, out = tmp_path / "results", tmp_path / "report"
     for run in runs:
         add(run, results)
+    out.mkdir()
+    (out / "README.md").write_text("kept")
+    (out / "noisy_labels.png").write_bytes(b"an older report's figure")
     done = apl_here("report", results, "--out", out)
     assert done.returncode == 0, done.stderr
+    assert (out / "README.md").read_text() == "kept" and not (out / "noisy_labels.png").exists()
     summary = (out / "summary.md").read_text()
     assert summary.startswith("# Report on 2 runs\n")
     assert "**Verdict: not enough data: cells missing pickplace1d/ask-all" in summary

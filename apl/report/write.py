@@ -138,7 +138,30 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     md.append(_METHOD)
     report.summary = out / "summary.md"
     report.summary.write_text("\n".join(md))
+    _remove_stale(out, report)
     return report
+
+
+#: every file a report may write; one this report did not write is an older report's
+_FIGURES = ("main_results", "failures", "ensemble_ablation", "noisy_transitions",
+            "noisy_labels", "covers")  # fmt: skip
+WRITTEN = (
+    *(f"{stem}.{ext}" for stem in _FIGURES for ext in ("png", "csv")),
+    "query_percentages.csv",
+    "query_percentages.md",
+    "runs.csv",
+)
+
+
+def _remove_stale(out: Path, report: Report) -> None:
+    """Delete the figures and tables an earlier report left in ``out`` that this one did
+    not write (a variant whose runs are gone, say): left there, summary.md would not link
+    them but a reader of the folder would take them for current. Other files (a README)
+    are not touched."""
+    written = {p.name for p in report.files}
+    for name in WRITTEN:
+        if name not in written:
+            (out / name).unlink(missing_ok=True)
 
 
 def _main_with(r: RunData, classifier: bool, labels: bool, transitions: bool) -> bool:
