@@ -207,6 +207,15 @@ def _runs_table(groups: dict[tuple[str, str], list[RunData]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def shown(path: Path) -> str:
+    """A run's path relative to the working directory where it is under it (a committed
+    report says ``results/pickplace1d/main/seed0``, not one machine's absolute path)."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def _plural(n: int, word: str) -> str:
     return f"{n} {word}{'' if n == 1 else 's'}"
 
@@ -366,7 +375,7 @@ def _covers(runs: Sequence[RunData], out: Path, report: Report) -> str:
     covers.write_csv(out / "covers.csv", covers.rows(run, files))
     report.files.append(out / "covers.csv")
     return (
-        f"`{predicate}` in {run.domain}, run `{run.path}`: expert, classifier mean and "
+        f"`{predicate}` in {run.domain}, run `{shown(run.path)}`: expert, classifier mean and "
         "entropy over the (pose, pose) plane; green and red dots are atoms labelled true "
         "and false so far.\n\n![Covers](covers.png)\n\n"
         "Data per snapshot (agreement with the expert on the grid, mean entropy, share of "
@@ -382,7 +391,7 @@ def _runs_csv(runs: Sequence[RunData], out: Path, report: Report) -> str:
                          "eval_s", "wall_s", "commit"])  # fmt: skip
         for r in sorted(runs, key=lambda r: (_domain_order(r.domain), r.condition, r.config.seed)):
             wall = _wall_s(r)
-            writer.writerow([r.path, r.domain, r.condition, r.config.seed, len(r.metrics),
+            writer.writerow([shown(r.path), r.domain, r.condition, r.config.seed, len(r.metrics),
                              *(r.final[k] for k in FINAL_KEYS), f"{_eval_s(r):.1f}",
                              "" if wall is None else f"{wall:.1f}",
                              _cell_summary(r).get("commit") or ""])  # fmt: skip
