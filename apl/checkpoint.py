@@ -40,6 +40,8 @@ class Progress:
     queries_per_predicate: dict[str, int] = field(default_factory=dict)
     metrics_lines: int = 0
     done: bool = False
+    #: seconds the run has worked, over all its attempts (a record, not state)
+    elapsed_s: float = 0.0
 
 
 @dataclass
@@ -71,6 +73,12 @@ def _action_json(action: Action) -> list[Any]:
 
 
 def save(path: Path, checkpoint: Checkpoint) -> None:
+    """Write :func:`dumps` of ``checkpoint`` to ``path`` atomically."""
+    atomic_write_text(path, dumps(checkpoint))
+
+
+def dumps(checkpoint: Checkpoint) -> str:
+    """The checkpoint as JSON text (states stored once, referenced by number)."""
     table = _StateTable()
     labels = [
         [table.ref(ex.state), ex.atom.predicate.name, [o.name for o in ex.atom.objects], ex.label]
@@ -89,7 +97,7 @@ def save(path: Path, checkpoint: Checkpoint) -> None:
         "transitions": transitions,
         "samplers": checkpoint.samplers.to_json(),
     }
-    atomic_write_text(path, json.dumps(data, separators=(",", ":")))
+    return json.dumps(data, separators=(",", ":"))
 
 
 def load(path: Path, domain: Domain) -> Checkpoint:

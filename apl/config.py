@@ -70,6 +70,8 @@ class LearnConfig:
     #: evaluate after every this many episodes (and always after the last)
     eval_every: int = 1
     eval_tasks: int = 50
+    #: evaluate in a forked child beside the next episode (same results, less wall time)
+    background_eval: bool = True
     demos: int = 50
     timeout: float = 10.0
     n_abstract: int = 8
@@ -181,7 +183,7 @@ class LearnConfig:
 
 
 _KIND_NAMES = {str: "a string", int: "an integer", float: "a number", type(None): "none",
-               Mapping: "a table of options"}  # fmt: skip
+               bool: "true or false", Mapping: "a table of options"}  # fmt: skip
 
 
 def _check_types(config: LearnConfig) -> None:

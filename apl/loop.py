@@ -16,7 +16,7 @@ The run directory::
 
 Everything is written atomically, and ``resume`` continues from the checkpoint exactly as
 the run would have gone on: two runs with equal configs write equal ``metrics.jsonl``
-files, but for the ``wall_s`` field.
+files, but for the ``eval_s`` and ``elapsed_s`` fields (seconds).
 """
 
 from __future__ import annotations
@@ -35,9 +35,10 @@ import numpy as np
 
 from apl import checkpoint as ckpt
 from apl.abstraction import all_ground_atoms
+from apl.background import Background, BackgroundError
 from apl.config import LearnConfig
 from apl.domain import Domain, split_rng
-from apl.evaluation import EvaluationSummary, evaluate
+from apl.evaluation import evaluate
 from apl.expert import Expert, OracleExpert, initial_examples
 from apl.explore.explorers import Explorer, Glib, Lookahead, Models, NoActions, RandomActions
 from apl.explore.query import AskAll, AskNone, AskRandomly, EntropyQuery, QueryPolicy
@@ -148,6 +149,12 @@ class Run:
         self.parts = parts
         self.progress = ckpt.Progress()
         self.last_eval: dict[str, Any] = {}
+        #: the evaluation in flight: its job, its metrics line's header and its line number
+        self._pending: tuple[Background, dict[str, Any], int] | None = None
+        #: a checkpoint's text waiting for the pending evaluation's metrics line
+        self._deferred: str | None = None
+        #: when ``progress.elapsed_s`` was last brought up to date
+        self._since = time.perf_counter()
         self.rng = np.random.default_rng([config.seed, 1])
         self.explore_rng = split_rng(config.seed, "explore")
         self.test_tasks = parts.domain.sample_tasks("test", config.eval_tasks, config.seed)
@@ -185,6 +192,7 @@ class Run:
         self._write_learned()
         self._evaluate()
         self._checkpoint()
+        self._settle()
 
     def load(self) -> None:
         """Load the checkpoint and rebuild the models it implies; writes nothing."""
@@ -193,6 +201,7 @@ class Run:
             raise RunError(f"{self.dir} has no checkpoint.json; start the run without --resume")
         data = ckpt.load(path, self.parts.domain)
         self.progress = data.progress
+        self._since = time.perf_counter()
         self.rng.bit_generator.state = data.rngs["loop"]
         self.explore_rng.bit_generator.state = data.rngs["explore"]
         if isinstance(self.parts.expert, OracleExpert) and "expert" in data.rngs:
@@ -225,6 +234,7 @@ class Run:
             self._write_learned()
             last = self._finished()
             if last or self.progress.episode % self.config.eval_every == 0:
+                self._settle()  # the evaluation before, and the checkpoint that waits for it
                 self._evaluate()
             self.progress.done = last
             self._checkpoint()
@@ -233,6 +243,7 @@ class Run:
         if not self.progress.done:
             self.progress.done = True
             self._checkpoint()
+        self._settle()
 
     # -- steps -----------------------------------------------------------------------------
 
@@ -275,53 +286,91 @@ class Run:
         for atom in query:
             counts[atom.predicate.name] = counts.get(atom.predicate.name, 0) + 1
 
-    def _evaluate(self) -> EvaluationSummary:
-        start = time.perf_counter()
+    def _evaluate(self) -> None:
+        """Start evaluating the current models on the test tasks; :meth:`_settle` writes
+        the metrics line. The evaluation runs in a forked child beside the next episode
+        (:mod:`apl.background`) unless ``config.background_eval`` is off or the domain's
+        simulator draws random numbers (transition noise): evaluating would then advance
+        the generator that exploration goes on to use, and only this process's copy counts.
+        """
+        assert self._pending is None, "settle the evaluation in flight first"
         learner = self.parts.learner
-        bilevel = learner.planner(self.parts.task_planner, self.parts.bilevel)
-        summary = evaluate(
-            bilevel,
-            self.test_tasks,
-            simulate=self.parts.domain.simulate,
-            expert=self.parts.domain.expert_interpretation(),
-            seed=self.config.seed,
-            max_steps=self.parts.domain.max_eval_steps,
-        )
-        line = {
+        header = {
             "episode": self.progress.episode,
             "transitions": self.progress.transitions,
             "query_cost": self.progress.query_cost,
             "queries_per_predicate": dict(sorted(self.progress.queries_per_predicate.items())),
             "labelled_atoms": len(learner.dataset),
             "operators": len(learner.require_models().operators),
-            "tasks": summary.tasks,
-            "solved": summary.solved,
-            "planning_failures": summary.planning_failures,
-            "execution_failures": summary.execution_failures,
-            "timeouts": summary.timeouts,
-            "wall_s": round(time.perf_counter() - start, 3),
+            "elapsed_s": round(self._elapsed(), 3),
         }
-        if summary.timeouts:
+        bilevel = learner.planner(self.parts.task_planner, self.parts.bilevel)
+        domain = self.parts.domain
+
+        def compute() -> dict[str, Any]:
+            start = time.perf_counter()
+            summary = evaluate(
+                bilevel,
+                self.test_tasks,
+                simulate=domain.simulate,
+                expert=domain.expert_interpretation(),
+                seed=self.config.seed,
+                max_steps=domain.max_eval_steps,
+            )
+            return summary.to_json(with_outcomes=True) | {"eval_s": time.perf_counter() - start}
+
+        fork = self.config.background_eval and domain.rng_state() is None
+        self._pending = (Background(compute, fork=fork), header, self.progress.metrics_lines)
+        self.progress.metrics_lines += 1  # the line's place, counted by the next checkpoint
+
+    def _elapsed(self) -> float:
+        """Seconds this run has worked so far, over all its attempts (not the time stopped)."""
+        return self.progress.elapsed_s + time.perf_counter() - self._since
+
+    def _settle(self) -> None:
+        """Wait for the evaluation in flight, write its metrics line, then the checkpoint
+        that was waiting for it (a checkpoint counts the lines before it, so it may not
+        reach the disk before its evaluation's line)."""
+        if self._pending is not None:
+            job, header, index = self._pending
+            self._pending = None
+            try:
+                result = job.result()
+            except BackgroundError as err:
+                raise RunError(f"evaluation at episode {header['episode']} failed: {err}") from None
+            self._write_metrics(header, result, index)
+        if self._deferred is not None:
+            atomic_write_text(self.dir / "checkpoint.json", self._deferred)
+            self._deferred = None
+
+    def _write_metrics(self, header: dict[str, Any], result: dict[str, Any], index: int) -> None:
+        line = header | {
+            "tasks": result["tasks"],
+            "solved": result["solved"],
+            "planning_failures": result["planning_failures"],
+            "execution_failures": result["execution_failures"],
+            "timeouts": result["timeouts"],
+            "eval_s": round(result["eval_s"], 3),
+        }
+        if result["timeouts"]:
             log.warning(
                 "episode %d: a wall-clock limit decided %d test task(s); their outcomes depend "
                 "on the machine's load (raise timeout, or lower max_samples)",
-                self.progress.episode, summary.timeouts,
+                header["episode"], result["timeouts"],
             )  # fmt: skip
-        for outcome in summary.outcomes:
-            if outcome.failure:
+        for outcome in result["outcomes"]:
+            if outcome["failure"]:
                 log.info(
                     "episode %d, test task %d: %s failure: %s",
-                    self.progress.episode, outcome.index, outcome.failure, outcome.reason,
+                    header["episode"], outcome["index"], outcome["failure"], outcome["reason"],
                 )  # fmt: skip
         path = self.dir / "metrics.jsonl"
-        # only the lines the progress counts: a process killed between writing a line and
-        # its checkpoint leaves one more, which the next attempt must not keep
+        # only the lines before this one's place: a process killed between writing a line
+        # and its checkpoint leaves one more, which the next attempt must not keep
         lines = path.read_text().splitlines(keepends=True) if path.exists() else []
-        previous = "".join(lines[: self.progress.metrics_lines])
+        previous = "".join(lines[:index])
         atomic_write_text(path, previous + json.dumps(line, sort_keys=True) + "\n")
-        self.progress.metrics_lines += 1
         self.last_eval = line
-        return summary
 
     def _write_learned(self) -> None:
         learner = self.parts.learner
@@ -345,12 +394,19 @@ class Run:
         if domain_rng is not None:
             rngs["domain"] = domain_rng
         learner = self.parts.learner
-        ckpt.save(
-            self.dir / "checkpoint.json",
+        self.progress.elapsed_s = round(self._elapsed(), 3)
+        self._since = time.perf_counter()
+        text = ckpt.dumps(
             ckpt.Checkpoint(
                 self.progress, rngs, learner.dataset, learner.transitions, learner.sampler_memory
-            ),
+            )
         )
+        if self._deferred is not None:  # an older checkpoint still waits for its evaluation
+            self._settle()
+        if self._pending is not None:
+            self._deferred = text
+        else:
+            atomic_write_text(self.dir / "checkpoint.json", text)
 
     def summary(self) -> dict[str, Any]:
         last = self.last_eval

@@ -154,7 +154,10 @@ class GroundOperator:
             params = rng.uniform(ctrl.low, ctrl.high)
         else:
             params = np.asarray(self.operator.sampler(state, self.objects, rng), dtype=float)
-        params = np.clip(np.nan_to_num(params.reshape(-1)), ctrl.low, ctrl.high)
+        params = params.reshape(-1)
+        if not np.isfinite(params).all():  # a plugin sampler's NaN or inf: bounded, not passed on
+            params = np.nan_to_num(params)
+        params = np.clip(params, ctrl.low, ctrl.high)
         return ctrl.action(self.controller_objects(), params.tolist())
 
     def __repr__(self) -> str:

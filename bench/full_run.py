@@ -6,7 +6,11 @@ objects, so the library carries no timing code:
 
 * training: every ``Learner.retrain`` (classifiers, operators, samplers);
 * exploration: every ``Run._episode`` (explorer and query policy, expert, simulator);
-* evaluation: every ``Run._evaluate`` (bilevel planning and execution of the test tasks);
+* evaluation: ``Run._evaluate`` and ``Run._settle``, the time the loop spends on
+  evaluations: with ``background_eval`` (the default) each runs in a forked child beside
+  the next episode, so this is starting it and waiting for what the episode did not
+  cover; ``eval_compute_s`` sums the evaluations' own time (``wall_s`` of
+  ``metrics.jsonl``), wherever they ran;
 * other: the rest (run-directory writes, checkpoints, snapshots, start-up).
 
 ``fits_reused`` counts [reused, fitted] classifiers and samplers (apl/learning/cache.py).
@@ -71,6 +75,11 @@ def _option(text: str) -> tuple[str, Any]:
         return key, value
 
 
+def _metrics(run_dir: Path) -> list[dict[str, Any]]:
+    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+    return [json.loads(line) for line in lines if line.strip()]
+
+
 def full_run(config: LearnConfig, run_dir: Path) -> dict[str, Any]:
     """Run ``config`` in ``run_dir``; the figures as a JSON-ready dict."""
     timer = Timer()
@@ -80,6 +89,7 @@ def full_run(config: LearnConfig, run_dir: Path) -> dict[str, Any]:
     learner = parts.learner
     learner.retrain = timer.wrap("training", learner.retrain)  # type: ignore[method-assign]
     run._episode = timer.wrap("exploration", run._episode)  # type: ignore[method-assign]
+    run._settle = timer.wrap("evaluation", run._settle)  # type: ignore[method-assign]
     run._evaluate = timer.wrap("evaluation", run._evaluate)  # type: ignore[method-assign]
     run.start()
     run.explore()
@@ -99,6 +109,7 @@ def full_run(config: LearnConfig, run_dir: Path) -> dict[str, Any]:
         "seconds": {k: round(v, 2) for k, v in timer.seconds.items()}
         | {"other": round(wall - sum(timer.seconds.values()), 2)},
         "calls": timer.calls,
+        "eval_compute_s": round(sum(line["wall_s"] for line in _metrics(run_dir)), 2),
         "fits_reused": {
             "classifiers": [learner.classifier_cache.hits, learner.classifier_cache.misses],
             "samplers": {

@@ -130,9 +130,10 @@ def one_line_error(result: Result | subprocess.CompletedProcess[str]) -> str:
 
 
 def metrics(run_dir: Path) -> list[dict[str, Any]]:
-    """The run's metrics lines without ``wall_s``, the one field that is wall-clock time."""
+    """The run's metrics lines without ``eval_s`` and ``elapsed_s``, the seconds."""
     lines = (run_dir / "metrics.jsonl").read_text().splitlines()
-    return [{k: v for k, v in json.loads(line).items() if k != "wall_s"} for line in lines]
+    times = ("eval_s", "elapsed_s")
+    return [{k: v for k, v in json.loads(line).items() if k not in times} for line in lines]
 
 
 def temporaries(folder: Path) -> list[Path]:

@@ -44,7 +44,8 @@ def run_to_end(config: LearnConfig, run_dir: Path, registry: Registry | None = N
 def metrics(run_dir: Path) -> list[dict[str, Any]]:
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     for row in rows:
-        row.pop("wall_s")
+        row.pop("eval_s")
+        row.pop("elapsed_s")
     return rows
 
 
@@ -105,12 +106,29 @@ def test_the_learner_sees_the_expert_only_through_answers(tmp_path: Path) -> Non
     registry = Registry.discover(use_env=False)
     registry.entries["domains"]["watched"] = _WatchedPickPlace
     _WatchedPickPlace.callers.clear()
-    run = run_to_end(small(domain="watched", transitions=3), tmp_path / "run", registry)
+    # evaluation in this process, so that its calls are watched too (a forked child's are not)
+    config = small(domain="watched", transitions=3, background_eval=False)
+    run = run_to_end(config, tmp_path / "run", registry)
     callers = set(_WatchedPickPlace.callers)
     assert callers <= EXPERT_CALLERS, callers - EXPERT_CALLERS
     assert {("apl/expert.py", "answer"), ("apl/expert.py", "initial_examples")} <= callers
     assert ("apl/evaluation.py", "evaluate") in callers
     assert not hasattr(run.parts.learner, "expert")
+
+
+def test_evaluating_in_a_forked_child_changes_no_result(tmp_path: Path) -> None:
+    """Background evaluation (a forked child beside the next episode) writes the metrics,
+    checkpoint and learned files an in-process evaluation writes, but for the seconds."""
+    runs = {}
+    for background in (True, False):
+        out = tmp_path / f"background-{background}"
+        runs[background] = run_to_end(small(background_eval=background), out)
+    assert metrics(tmp_path / "background-True") == metrics(tmp_path / "background-False")
+    assert len(metrics(tmp_path / "background-True")) == runs[True].progress.metrics_lines
+    for name in ("learned/domain.pddl",):
+        assert (tmp_path / "background-True" / name).read_text() == (
+            tmp_path / "background-False" / name
+        ).read_text()
 
 
 def test_the_same_config_and_seed_give_the_same_metrics(tmp_path: Path) -> None:

@@ -4,8 +4,8 @@ A reference run goes uninterrupted. Each trial starts the same run, kills it wit
 at a random moment (seeded) after the run has begun writing its directory, checks that
 every file the kill left is complete (it parses, and the checkpoint loads), resumes it with
 ``apl learn --resume``, and compares the result with the reference: equal ``metrics.jsonl``
-(but for ``wall_s``, which is wall-clock time), equal checkpoint, learned PDDL and
-snapshots, and no temporary file anywhere, for 10 kills.
+(but for ``eval_s`` and ``elapsed_s``, which are seconds), equal checkpoint (but for its
+``elapsed_s``), learned PDDL and snapshots, and no temporary file anywhere, for 10 kills.
 
 Two tests below pin the cases a random kill only rarely hits: a write killed midway (its
 temporary file is left behind) and a kill between a metrics line and its checkpoint.
@@ -56,7 +56,11 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as data:
                 out[name] = {k: data[k] for k in data.files}
-        elif name not in ("metrics.jsonl", "log.txt"):  # metrics: compared without wall_s
+        elif name == "checkpoint.json":  # compared but for the seconds the run worked
+            data = json.loads(path.read_text())
+            data["progress"].pop("elapsed_s")
+            out[name] = json.dumps(data, sort_keys=True).encode()
+        elif name not in ("metrics.jsonl", "log.txt"):  # metrics: compared without times
             out[name] = path.read_bytes()  # the log: timestamps, and a killed run's lines
     return out
 

@@ -159,15 +159,16 @@ def test_report_builds_from_the_results_folder(runs: list[Path], tmp_path: Path)
     assert "## Wall time of every cell" in summary
 
 
-def test_future_metrics_fields_are_read(runs: list[Path], tmp_path: Path) -> None:
-    """The loop may rename ``wall_s`` to ``eval_s`` and add the run's ``elapsed_s``."""
+def test_the_loop_s_time_fields_are_read(runs: list[Path], tmp_path: Path) -> None:
+    """The loop writes ``eval_s`` and the run's ``elapsed_s`` (older runs wrote ``wall_s``
+    for the evaluation's time): the summary and the report use them."""
     run = tmp_path / "run"
     shutil.copytree(runs[0], run)
     lines = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
     for i, line in enumerate(lines):
         line["eval_s"] = 2.0
         line["elapsed_s"] = 100.0 * (i + 1)
-        del line["wall_s"]
+        line.pop("wall_s", None)
     (run / "metrics.jsonl").write_text("".join(json.dumps(m) + "\n" for m in lines))
     cell = add(run, tmp_path / "results")
     summary = json.loads((cell / "summary.json").read_text())

@@ -176,7 +176,7 @@ def run_alone(config: LearnConfig, run_dir: Path) -> None:
 
 def metrics_without_wall(run_dir: Path) -> list[dict[str, Any]]:
     lines = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
-    return [{k: v for k, v in m.items() if k != "wall_s"} for m in lines]
+    return [{k: v for k, v in m.items() if k not in ("eval_s", "elapsed_s")} for m in lines]
 
 
 def snapshots(run_dir: Path) -> dict[str, dict[str, np.ndarray]]:

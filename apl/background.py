@@ -1,0 +1,69 @@
+"""Work run in a forked child process, whose JSON-able result the parent collects later.
+
+The learning loop evaluates its models on the test tasks after an episode, and nothing it
+does next depends on the result: the evaluation's planning and simulation read the models
+and write only a metrics line. So the evaluation can run beside the next episode's
+exploration and retraining, on the other core. A forked child starts with the parent's
+memory as it is at the fork (models, simulator, planner), so nothing has to be pickled
+or rebuilt, and the parent may change its own copies at once. The child sends back one
+JSON document through a pipe and ends with ``os._exit``, running none of the parent's
+exit handlers.
+
+Where ``os.fork`` does not exist, or the caller asks for it, the work runs in this
+process at once; the result is the same either way.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from collections.abc import Callable
+from typing import Any
+
+
+class BackgroundError(RuntimeError):
+    """The child failed; the message carries its exception."""
+
+
+class Background:
+    """``compute()``, run in a forked child (or here, with ``fork=False``)."""
+
+    def __init__(self, compute: Callable[[], Any], fork: bool = True) -> None:
+        self._result: Any = None
+        self._pid = 0
+        self._fd = -1
+        if not (fork and hasattr(os, "fork")):
+            self._result = compute()
+            return
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: compute, send, leave without running the parent's cleanup
+            os.close(read)
+            logging.disable(logging.CRITICAL)  # the parent logs what the result says
+            try:
+                message = json.dumps({"result": compute()})
+            except BaseException as err:
+                message = json.dumps({"error": f"{type(err).__name__}: {err}"})
+            with os.fdopen(write, "w", encoding="utf-8") as out:
+                out.write(message)
+            os._exit(0)
+        os.close(write)
+        self._pid, self._fd = pid, read
+
+    def result(self) -> Any:
+        """Wait for the child and return what ``compute()`` returned; raises
+        :class:`BackgroundError` if it raised or died."""
+        if self._pid == 0:
+            return self._result
+        with os.fdopen(self._fd, encoding="utf-8") as pipe:
+            text = pipe.read()
+        _, status = os.waitpid(self._pid, 0)
+        self._pid = 0
+        if not text:
+            raise BackgroundError(f"the background process ended (status {status}) with no result")
+        message = json.loads(text)
+        if "error" in message:
+            raise BackgroundError(message["error"])
+        self._result = message["result"]
+        return self._result
