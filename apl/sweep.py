@@ -48,6 +48,7 @@ from apl.io import atomic_write_json
 from apl.loop import Run, build, run_log
 from apl.registry import Registry
 from apl.results import ResultsError, add, cell_path, check_same
+from apl.runlock import own
 
 TOPIC = "apl-sweep"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -205,7 +206,7 @@ def _run(
     if done:
         return "skipped"
     notify({"episode": 0, "transitions": 0})  # running from now: building and training
-    with run_log(path):
+    with own(path), run_log(path):
         parts = build(config, Registry.discover(plugin_dirs), path)
         try:
             run = Run(config, path, parts)

@@ -52,6 +52,7 @@ def learn(
 ) -> None:
     """Learn predicates, operators and samplers by exploring and asking the expert."""
     from apl.loop import Run, build, read_config, run_log  # torch: seconds to import
+    from apl.runlock import own
 
     given: dict[str, Any] = {
         k: v
@@ -91,7 +92,7 @@ def learn(
         cfg = LearnConfig.from_mapping({**base, **given})
         run_dir = out or Path("runs") / f"{cfg.domain}-{cfg.approach}-s{cfg.seed}"
     parts = build(cfg, registry(plugins), run_dir)  # refuses bad plugins before any write
-    with run_log(run_dir):
+    with own(run_dir), run_log(run_dir):
         run = Run(cfg, run_dir, parts)
         if resume is not None and (run_dir / "checkpoint.json").exists():
             run.resume()
