@@ -75,6 +75,11 @@ def _option(text: str) -> tuple[str, Any]:
         return key, value
 
 
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _metrics(run_dir: Path) -> list[dict[str, Any]]:
     lines = (run_dir / "metrics.jsonl").read_text().splitlines()
     return [json.loads(line) for line in lines if line.strip()]
@@ -109,7 +114,7 @@ def full_run(config: LearnConfig, run_dir: Path) -> dict[str, Any]:
         "seconds": {k: round(v, 2) for k, v in timer.seconds.items()}
         | {"other": round(wall - sum(timer.seconds.values()), 2)},
         "calls": timer.calls,
-        "eval_compute_s": round(sum(line["wall_s"] for line in _metrics(run_dir)), 2),
+        "eval_compute_s": round(sum(line["eval_s"] for line in _metrics(run_dir)), 2),
         "fits_reused": {
             "classifiers": [learner.classifier_cache.hits, learner.classifier_cache.misses],
             "samplers": {
@@ -118,6 +123,10 @@ def full_run(config: LearnConfig, run_dir: Path) -> dict[str, Any]:
                 "fresh": learner.sampler_memory.fresh,
             },
         },
+        # CPU seconds of this process and of the forked evaluations it waited for: what the
+        # run cost whatever else shared the cores (wall_s depends on that)
+        "cpu_s": round(_cpu(resource.RUSAGE_SELF), 2),
+        "eval_children_cpu_s": round(_cpu(resource.RUSAGE_CHILDREN), 2),
         # ru_maxrss is in KiB on Linux
         "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "load_average": [round(x, 2) for x in os.getloadavg()],

@@ -21,3 +21,4 @@ def test_full_run_smoke_reports_the_time_split() -> None:
     assert figures["calls"]["training"] == figures["episodes"] + 1
     assert figures["calls"]["evaluation"] >= 2
     assert figures["peak_rss_mib"] > 0
+    assert figures["eval_compute_s"] >= 0 and figures["cpu_s"] > 0
