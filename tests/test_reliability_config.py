@@ -48,7 +48,13 @@ def _refused(tmp_path: Path, toml: str, *options: str) -> str:
 
 HINTS = typing.get_type_hints(LearnConfig)
 #: a value of the wrong type for each kind of key: a string where a number belongs, etc.
-WRONG: dict[object, Any] = {str: 3, int: "12", float: "fast", typing.Mapping[str, Any]: [1]}
+WRONG: dict[object, Any] = {
+    str: 3,
+    int: "12",
+    float: "fast",
+    bool: "yes",
+    typing.Mapping[str, Any]: [1],
+}
 
 
 def _wrong_value(key: str) -> Any:
