@@ -40,6 +40,7 @@ from apl import checkpoint as ckpt
 from apl.domains.pickplace1d import PickPlace1D
 from apl.loop import Run, build
 from apl.registry import Registry
+from apl.runlock import LOCK
 
 #: the seed of the kill moments, so a failure can be replayed
 SEED = 8
@@ -51,8 +52,8 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
     Snapshots are compared by their arrays: a zip archive records its write time.
     """
     out: dict[str, bytes | dict[str, np.ndarray]] = {}
-    for path in sorted(p for p in run_dir.rglob("*") if p.is_file()):
-        name = str(path.relative_to(run_dir))
+    for path in sorted(p for p in run_dir.rglob("*") if p.is_file() and p.name != LOCK):
+        name = str(path.relative_to(run_dir))  # the lock file: who owns it, not what ran
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as data:
                 out[name] = {k: data[k] for k in data.files}
