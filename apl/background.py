@@ -15,9 +15,11 @@ process at once; the result is the same either way.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
+import signal
 from collections.abc import Callable
 from typing import Any
 
@@ -50,6 +52,20 @@ class Background:
             os._exit(0)
         os.close(write)
         self._pid, self._fd = pid, read
+
+    def cancel(self) -> None:
+        """Stop the child if it still runs, and reap it (no zombie is left behind)."""
+        if self._pid == 0:
+            return
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self._pid, signal.SIGKILL)
+        os.waitpid(self._pid, 0)
+        os.close(self._fd)
+        self._pid = 0
+
+    def __del__(self) -> None:  # a job dropped without result() or cancel(): reap it
+        if self._pid:
+            self.cancel()
 
     def result(self) -> Any:
         """Wait for the child and return what ``compute()`` returned; raises

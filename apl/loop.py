@@ -191,8 +191,12 @@ class Run:
         learner.retrain()
         self._write_learned()
         self._evaluate()
-        self._checkpoint()
-        self._settle()
+        try:
+            self._checkpoint()
+            self._settle()
+        except BaseException:
+            self._abandon()
+            raise
 
     def load(self) -> None:
         """Load the checkpoint and rebuild the models it implies; writes nothing."""
@@ -227,6 +231,21 @@ class Run:
 
     def explore(self, on_progress: ProgressHook | None = None) -> None:
         """Episodes until the budget or the episode cap is reached."""
+        try:
+            self._explore(on_progress)
+        except BaseException:
+            self._abandon()
+            raise
+
+    def _abandon(self) -> None:
+        """A run stopped by an error or Ctrl-C: stop the evaluation in flight, drop the
+        checkpoint waiting for it (the one on disk matches the metrics on disk)."""
+        if self._pending is not None:
+            self._pending[0].cancel()
+            self._pending = None
+        self._deferred = None
+
+    def _explore(self, on_progress: ProgressHook | None) -> None:
         while not self._finished():
             self._episode()
             self.parts.learner.retrain()
