@@ -23,7 +23,7 @@ from apl.learning.operator_learning import learn_operators
 from apl.learning.sampler_learning import SamplerMemory, learn_samplers
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner, Simulator
 from apl.planning.planner import TaskPlanner
-from apl.structs import Controller, Predicate, Type
+from apl.structs import Controller, Predicate, State, Type
 
 log = logging.getLogger(__name__)
 
@@ -141,3 +141,16 @@ def demonstrations(domain: Domain, n: int, seed: int) -> list[Transition]:
             transitions.append(Transition(state, action, nxt))
             state = nxt
     return transitions
+
+
+def demonstrated_states(domain: Domain, split: str, n: int, seed: int) -> list[State]:
+    """The initial states of the first ``n`` tasks of ``split`` and every state their
+    scripted demonstrations reach, in order (the scenes a classifier is checked on)."""
+    states: list[State] = []
+    for task in domain.sample_tasks(split, n, seed):
+        state = task.init
+        states.append(state)
+        for action in domain.demonstrate(task):
+            state = domain.simulate(state, action)
+            states.append(state)
+    return states

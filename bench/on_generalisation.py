@@ -44,6 +44,7 @@ import numpy as np
 from apl.abstraction import groundings
 from apl.checkpoint import load
 from apl.domains.blocks import Blocks
+from apl.learner import demonstrated_states
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import AtomDataset, derived_seed, new_classifier, relational_features
 from apl.registry import Registry
@@ -62,19 +63,6 @@ def label_all(domain: Blocks, states: list[State]) -> AtomDataset:
             for objs, label in zip(combos, expert[pred](state, combos), strict=True):
                 data.add(state, pred(*objs), bool(label))
     return data
-
-
-def demo_states(domain: Blocks, split: str, n: int, seed: int) -> list[State]:
-    """The initial states of the first ``n`` tasks of ``split`` and every state their
-    scripted demonstrations reach."""
-    states = []
-    for task in domain.sample_tasks(split, n, seed):
-        state = task.init
-        states.append(state)
-        for action in domain.demonstrate(task):
-            state = domain.simulate(state, action)
-            states.append(state)
-    return states
 
 
 def rows(
@@ -118,9 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         data = load(args.run / "checkpoint.json", domain).dataset
         source = f"run {args.run}"
     else:
-        data = label_all(domain, demo_states(domain, "demo", args.label_all, args.seed))
+        data = label_all(domain, demonstrated_states(domain, "demo", args.label_all, args.seed))
         source = f"expert labels of every atom of {args.label_all} demonstrations"
-    eval_states = demo_states(domain, "test", args.eval_tasks, args.seed)
+    eval_states = demonstrated_states(domain, "test", args.eval_tasks, args.seed)
     expert = domain.expert_interpretation()
     predicates = [
         p for p in data.predicates() if args.predicates is None or p.name in set(args.predicates)

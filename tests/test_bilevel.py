@@ -171,19 +171,10 @@ def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock() -> None:
     outcome is the same however slow the machine is, since no wall-clock limit decided it."""
     domain = PickPlace1D()
     task = next(t for t in domain.sample_tasks("test", 20, seed=0) if len(t.goal) == 2)
-    frozen = oracle_planner(domain, REGISTRY.create("planners", "pyperplan"), BilevelConfig())
-    frozen.simulate = lambda state, action: state  # every action leaves the world as it is
     for budget in (37, 400):
-        planner = BilevelPlanner(
-            domain_name=frozen.domain_name,
-            types=frozen.types,
-            predicates=frozen.predicates,
-            operators=frozen.operators,
-            interpretation=frozen.interpretation,
-            simulate=frozen.simulate,
-            planner=frozen.planner,
-            config=BilevelConfig(n_samples=1000, timeout=600.0, max_samples=budget),
-        )
+        config = BilevelConfig(n_samples=1000, timeout=600.0, max_samples=budget)
+        planner = oracle_planner(domain, REGISTRY.create("planners", "pyperplan"), config)
+        planner.simulate = lambda state, action: state  # every action leaves the world as it is
         result = planner.plan(task, np.random.default_rng(0))
         assert not result.solved
         assert result.metrics["samples"] == budget

@@ -20,7 +20,7 @@ from apl.domains.blocks.world import ROBOT_OBJ, SYMBOLS
 from apl.domains.pybullet_world.tabletop import BLOCK, ON
 from apl.domains.two_rooms import TwoRooms
 from apl.explore.explorers import random_action
-from apl.learner import demonstrations
+from apl.learner import demonstrated_states, demonstrations
 from apl.learning.classifier import CheckedClassifier, classifier_factory
 from apl.learning.dataset import (
     AtomDataset,
@@ -169,19 +169,6 @@ def _false_atom(pred: Predicate, state: State, expert: Interpretation) -> Ground
     return next(a for a in all_ground_atoms([pred], state.objects) if a not in true)
 
 
-def _scene_states(domain: Domain, split: str, n: int) -> list[State]:
-    """The initial states of the first ``n`` tasks of ``split`` and every state the
-    demonstrator passes through on them."""
-    states = []
-    for task in domain.sample_tasks(split, n, SEED):
-        state = task.init
-        states.append(state)
-        for action in domain.demonstrate(task):
-            state = domain.simulate(state, action)
-            states.append(state)
-    return states
-
-
 def test_relational_columns_are_the_argument_differences(blocks: Blocks) -> None:
     """A classifier's input for two arguments of one type ends with the first one's
     features minus the second's; arguments of different types get no such columns."""
@@ -261,7 +248,7 @@ def test_predicates_learned_on_small_scenes_hold_on_large_ones(blocks: Blocks) -
     other predicate exact."""
     expert = blocks.expert_interpretation()
     data = AtomDataset()
-    for state in _scene_states(blocks, "demo", 20):
+    for state in demonstrated_states(blocks, "demo", 20, SEED):
         for atom in all_ground_atoms(blocks.predicates, state.objects):
             data.add(state, atom, bool(expert[atom.predicate](state, [atom.objects])[0]))
     factory = classifier_factory(Registry.discover(use_env=False), "ensemble")
@@ -269,7 +256,7 @@ def test_predicates_learned_on_small_scenes_hold_on_large_ones(blocks: Blocks) -
     wrong = Counter[str]()
     atoms = Counter[str]()
     wrong_states = 0
-    evaluation = _scene_states(blocks, "test", 20)
+    evaluation = demonstrated_states(blocks, "test", 20, SEED)
     assert all(len(s.objects_of(BLOCK)) >= 5 for s in evaluation)
     for state in evaluation:
         truth = abstract(state, blocks.predicates, expert)

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from apl.domains.pickplace1d import PickPlace1D
-from apl.learner import demonstrations
+from apl.learner import demonstrated_states, demonstrations
 from apl.learning.dataset import Transition
 from apl.learning.lbfgs import minimize
 from apl.learning.operator_learning import learn_operators
@@ -44,14 +44,10 @@ def _covers_atoms(domain: PickPlace1D, tasks: int, split: str) -> tuple[np.ndarr
     covers = domain.expert_interpretation()[COVERS]
     X: list[np.ndarray] = []
     y: list[bool] = []
-    for task in domain.sample_tasks(split, tasks, SEED):
-        state = task.init
-        for action in [None, *domain.demonstrate(task)]:
-            if action is not None:
-                state = domain.simulate(state, action)
-            combos = groundings(COVERS, state.objects)
-            X += [state.vec(c) for c in combos]
-            y += covers(state, combos).tolist()
+    for state in demonstrated_states(domain, split, tasks, SEED):
+        combos = groundings(COVERS, state.objects)
+        X += [state.vec(c) for c in combos]
+        y += covers(state, combos).tolist()
     return np.stack(X), np.array(y, dtype=np.int64)
 
 
