@@ -74,6 +74,28 @@ def abstract(
     return frozenset(atoms)
 
 
+def abstract_all(
+    states: Sequence[State], predicates: Iterable[Predicate], interpretation: Interpretation
+) -> list[frozenset[GroundAtom]]:
+    """``abstract`` of each of ``states``. A classifier with a ``many(queries)`` method (the
+    learned ones: :meth:`apl.learning.dataset.LearnedAtomClassifier.many`) answers every
+    state's groundings of its predicate in a few batched calls instead of one per state:
+    operator learning abstracts every transition at each retraining, thousands of states
+    late in a run, where the per-call overhead was most of the cost."""
+    atoms: list[list[GroundAtom]] = [[] for _ in states]
+    for pred in predicates:
+        queries = [(state, groundings(pred, state.objects)) for state in states]
+        classify = interpretation[pred]
+        many = getattr(classify, "many", None)
+        if many is not None:
+            truths = many(queries)
+        else:
+            truths = [classify(s, c) if c else np.zeros(0, dtype=bool) for s, c in queries]
+        for out, (_, combos), truth in zip(atoms, queries, truths, strict=True):
+            out.extend(GroundAtom(pred, c) for c, t in zip(combos, truth, strict=True) if t)
+    return [frozenset(a) for a in atoms]
+
+
 def goal_holds(state: State, goal: Iterable[GroundAtom], interpretation: Interpretation) -> bool:
     """True when every goal atom holds under ``interpretation``."""
     by_pred: dict[Predicate, list[tuple[Object, ...]]] = {}

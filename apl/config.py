@@ -60,7 +60,7 @@ class LearnConfig:
     query_policy: str | None = None
     classifier: str = "ensemble"
     classifier_options: Mapping[str, Any] = field(default_factory=dict)
-    planner: str = "pyperplan"
+    planner: str = "portfolio"
     planner_command: str | None = None
     #: address-space cap of the command planner's process, in MiB; None: no cap
     planner_memory_mb: int | None = None

@@ -38,6 +38,7 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 BUILTINS: dict[str, dict[str, str]] = {
     "planners": {
+        "portfolio": "apl.plugins.planners.portfolio:PortfolioPlanner",
         "pyperplan": "apl.plugins.planners.pyperplan_planner:PyperplanPlanner",
         "fast-downward": "apl.plugins.planners.up_engines:FastDownwardPlanner",
         "symk": "apl.plugins.planners.up_engines:SymkPlanner",

@@ -25,7 +25,7 @@ def learn(
     explorer: str = typer.Option(None, help="Override the approach's explorer."),
     query_policy: str = typer.Option(None, help="Override the approach's query policy."),
     classifier: str = typer.Option(None, help="Predicate classifier plugin (default: ensemble)."),
-    planner: str = typer.Option(None, help="Task planner plugin (default: pyperplan)."),
+    planner: str = typer.Option(None, help="Task planner plugin (default: portfolio)."),
     planner_command: str = typer.Option(None, help="Template for --planner command."),
     planner_memory: int = typer.Option(
         None, "--planner-memory", help="Memory cap in MiB of --planner command's process."

@@ -60,7 +60,7 @@ def plan(
     domain_file: Path = typer.Option(
         None, help="With --run: plan with this (edited) PDDL domain instead of the learned one."
     ),
-    planner: str = typer.Option("pyperplan", help="Task planner plugin (see `apl plugins`)."),
+    planner: str = typer.Option("portfolio", help="Task planner plugin (see `apl plugins`)."),
     planner_command: str = typer.Option(
         None, help="Command template for --planner command: TOOL {domain} {problem} {plan}."
     ),

@@ -46,7 +46,7 @@ def sweep(
     eval_tasks: int = typer.Option(None, "--tasks", help="Evaluation tasks (default: 50)."),
     max_episodes: int = typer.Option(None, help="Cap on episodes (default: budget / horizon)."),
     classifier: str = typer.Option(None, help="Predicate classifier plugin (default: ensemble)."),
-    planner: str = typer.Option(None, help="Task planner plugin (default: pyperplan)."),
+    planner: str = typer.Option(None, help="Task planner plugin (default: portfolio)."),
     planner_command: str = typer.Option(None, help="Template for --planner command."),
     label_noise: float = typer.Option(
         None, help="Flip each expert answer with this probability (default: 0)."

@@ -200,20 +200,37 @@ def test_batched_ensemble_equals_a_loop_over_members(solver: str, atol: float) -
 def test_members_train_on_their_own_class_balanced_subsets() -> None:
     X, y = _data(n=200)
     y = (X[:, 0] > 0.9).astype(int)  # about 20 positives: the rare class
-    Xt, yt = torch.as_tensor(X, dtype=torch.float32), torch.as_tensor(y, dtype=torch.float32)
     ensemble = MLPEnsemble(n_members=3, common_per_rare=2.0)
-    Xs, ys = ensemble._rows([0, 1, 2], Xt, yt)
+    ensemble.low_, ensemble.scale_ = np.zeros(4), np.ones(4)
+    _, ys, ws = ensemble._distinct(X, y).members([0, 1, 2])
     n_rare = int(y.sum())
-    assert Xs.shape == (3, 3 * n_rare, 4)
-    assert (ys.sum(dim=1) == n_rare).all()  # every rare example, in every member
-    rows = [{tuple(r) for r in member.tolist()} for member in Xs]
-    assert len(rows[0]) == 3 * n_rare and rows[0] != rows[1] != rows[2]  # distinct draws
-    again, _ = ensemble._rows([0, 1, 2], Xt, yt)
-    assert torch.equal(again, Xs)  # drawn from the members' seeds only
-    every_row, _ = MLPEnsemble(common_per_rare=None)._rows([0, 1], Xt, yt)
-    assert every_row.shape == (2, 200, 4)
+    counts = ws * (3 * n_rare)  # each member's weights are its rows' counts over 3 n_rare
+    torch.testing.assert_close(counts, counts.round())
+    assert (counts.sum(dim=1) == 3 * n_rare).all()
+    assert ((counts * ys).sum(dim=1) == n_rare).all()  # every rare example, in every member
+    drawn = [set(np.flatnonzero(member).tolist()) for member in counts.numpy()]
+    assert drawn[0] != drawn[1] != drawn[2]  # distinct draws
+    _, _, again = ensemble._distinct(X, y).members([0, 1, 2])
+    assert torch.equal(again, ws)  # drawn from the members' seeds only
+    ensemble.common_per_rare = None
+    _, _, every_row = ensemble._distinct(X, y).members([0, 1])
+    torch.testing.assert_close(every_row, torch.full((2, 200), 1 / 200, dtype=torch.float64))
     with pytest.raises(ValueError, match="common_per_rare must be > 0"):
         MLPEnsemble(common_per_rare=0.0).fit(X, y)
+
+
+def test_repeated_rows_train_as_one_weighted_row() -> None:
+    """The ensemble trains on distinct rows weighted by their counts: its training loss
+    is the mean over the repeated rows, and the per-row tolerance holds on every one."""
+    X, y = _data(n=60)
+    Xr, yr = np.concatenate([X, X[:25], X[:10]]), np.concatenate([y, y[:25], y[:10]])
+    clf = MLPEnsemble(n_members=3, seed=3).fit(Xr, yr)
+    Xs, _, ws = clf._distinct(Xr, yr).members([0])
+    assert Xs.shape[1] == 60 and float(ws.max()) == pytest.approx(3 / 95)
+    p = clf.member_proba(Xr)
+    row_losses = -np.log(np.where(yr > 0, p, 1.0 - p))
+    np.testing.assert_allclose(clf.train_loss_, row_losses.mean(axis=1), rtol=1e-3, atol=1e-6)
+    assert row_losses.max() < clf.tol
 
 
 def test_numpy_inference_equals_the_torch_forward_pass() -> None:

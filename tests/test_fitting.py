@@ -78,10 +78,12 @@ def test_the_hand_written_gradient_is_autograds() -> None:
     gen = torch.Generator().manual_seed(0)
     X = torch.rand(3, 20, 4, generator=gen, dtype=torch.float64)
     y = (torch.rand(3, 20, generator=gen) > 0.5).double()
+    w = torch.rand(3, 20, generator=gen, dtype=torch.float64)
+    w /= w.sum(dim=1, keepdim=True)
     leaves = [p.double().requires_grad_() for p in params]
-    ensemble._row_losses(leaves, X, y).mean(dim=1).sum().backward()
+    ensemble._member_losses(leaves, X, y, w).sum().backward()
     expected = torch.cat([p.grad.reshape(3, -1) for p in leaves if p.grad is not None], dim=1)
-    rows, grad = _loss_and_grad([p.detach() for p in leaves], X, y)
+    rows, grad = _loss_and_grad([p.detach() for p in leaves], X, y, w)
     torch.testing.assert_close(rows, ensemble._row_losses(leaves, X, y).detach())
     torch.testing.assert_close(grad, expected)
 
@@ -95,16 +97,9 @@ def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPl
     clf = MLPEnsemble(seed=SEED).fit(X, y)
     assert clf.solver == "lbfgs"
     assert len(clf.train_loss_) == clf.n_members  # no member dropped
-    # each member's own training rows (all true atoms, and its own draw of false ones)
-    Xs, ys = clf._rows(
-        [SEED + i for i in range(clf.n_members)],
-        clf._tensor(X),
-        torch.as_tensor(y, dtype=torch.float32),
-    )
-    for member, (rows, labels) in enumerate(zip(Xs.numpy(), ys.numpy(), strict=True)):
-        p = clf.member_proba(rows * clf.scale_ + clf.low_)[member]
-        loss = -np.log(np.where(labels > 0.5, p, 1.0 - p))
-        assert loss.max() < clf.tol, f"member {member}"
+    p = clf.member_proba(X)  # every member trains on every row
+    loss = -np.log(np.where(y > 0, p, 1.0 - p))
+    assert (loss.max(axis=1) < clf.tol).all()
     assert clf.n_iter_ < clf._max_iter()
     predicted = clf.predict_proba(Xt)[:, 1] > 0.5
     positive = yt.astype(bool)

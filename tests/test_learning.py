@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 import torch
 
-from apl.abstraction import Interpretation, abstract, all_ground_atoms, groundings
+from apl.abstraction import (
+    Interpretation,
+    abstract,
+    abstract_all,
+    all_ground_atoms,
+    groundings,
+)
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCKS, COVERS, HAND_EMPTY, HOLDING, ROBOT_OBJ, TARGETS
 from apl.evaluation import evaluate
@@ -128,6 +134,18 @@ def test_learned_interpretation_answers_in_batches(
     # the same data and seed give the same classifiers
     again = train_classifiers(data, domain.predicates, factory, SEED)
     np.testing.assert_array_equal(again.proba(state, atoms), p)
+
+
+def test_abstracting_many_states_at_once_equals_one_by_one(
+    domain: PickPlace1D, demos: list[Transition], ensemble: LearnedInterpretation
+) -> None:
+    """Operator learning abstracts every transition in batched calls; the answer must be
+    each state's own abstraction, for learned and for expert interpretations."""
+    states = [s for t in demos for s in (t.state, t.next_state)]
+    for interp in (ensemble, domain.expert_interpretation()):
+        batched = abstract_all(states, domain.predicates, interp)
+        assert batched == [abstract(s, domain.predicates, interp) for s in states]
+    assert any(COVERS in {a.predicate for a in atoms} for atoms in batched)
 
 
 def test_ensemble_agrees_with_expert_on_random_states(

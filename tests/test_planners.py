@@ -117,11 +117,7 @@ def test_unknown_up_engine_names_the_installed_ones() -> None:
 
 
 def test_pyperplan_gives_every_optimal_ordering_first() -> None:
-    blocks = ["b0", "b1", "b2"]
-    problem = f"""(define (problem three) (:domain apl-check)
-      (:objects robby - robot {" ".join(blocks)} - block t0 t1 t2 - target)
-      (:init (hand-empty robby) {" ".join(f"(loose {b})" for b in blocks)})
-      (:goal (and (covers b0 t0) (covers b1 t1) (covers b2 t2))))"""
+    problem = THREE_BLOCKS
     result = REGISTRY.create("planners", "pyperplan").solve(
         DOMAIN, problem, max_plans=8, timeout=10
     )
@@ -129,6 +125,37 @@ def test_pyperplan_gives_every_optimal_ordering_first() -> None:
     assert [len(p) for p in result.plans[:6]] == [6] * 6  # 3! orders of the three blocks
     assert len({tuple(p) for p in result.plans}) == len(result.plans)
     assert all(validate_plan(DOMAIN, problem, p) for p in result.plans)
+
+
+_BLOCKS = ["b0", "b1", "b2"]
+#: three blocks to three targets: 3! optimal orders, a task with some search in it
+THREE_BLOCKS = f"""(define (problem three) (:domain apl-check)
+  (:objects robby - robot {" ".join(_BLOCKS)} - block t0 t1 t2 - target)
+  (:init (hand-empty robby) {" ".join(f"(loose {b})" for b in _BLOCKS)})
+  (:goal (and (covers b0 t0) (covers b1 t1) (covers b2 t2))))"""
+
+
+def test_portfolio_hands_a_task_beyond_pyperplans_budget_to_symk() -> None:
+    """A work budget stops pyperplan deterministically (BUDGET, nothing proven); the
+    portfolio then asks SymK, which returns valid plans as short as pyperplan's."""
+    problem = THREE_BLOCKS
+    unbounded = REGISTRY.create("planners", "pyperplan").solve(
+        DOMAIN, problem, max_plans=4, timeout=10
+    )
+    work = int(unbounded.metrics["work"])
+    budgeted = REGISTRY.create("planners", "pyperplan", max_work=work // 4).solve(
+        DOMAIN, problem, max_plans=4, timeout=10
+    )
+    assert budgeted.status is PlanStatus.BUDGET and budgeted.metrics["work"] <= work // 2
+    portfolio = REGISTRY.create("planners", "portfolio", max_work=work // 4)
+    result = portfolio.solve(DOMAIN, problem, max_plans=4, timeout=30)
+    assert result.status is PlanStatus.SOLVED and result.metrics["fallbacks"] == 1
+    assert [len(p) for p in result.plans] == [len(p) for p in unbounded.plans]
+    assert all(validate_plan(DOMAIN, problem, p) for p in result.plans)
+    small = REGISTRY.create("planners", "portfolio").solve(
+        DOMAIN, SOLVABLE, max_plans=2, timeout=10
+    )
+    assert small.status is PlanStatus.SOLVED and "fallbacks" not in small.metrics
 
 
 def test_pyperplan_goal_already_true_is_the_empty_plan() -> None:

@@ -176,6 +176,10 @@ class AtomDataset:
         return X, y
 
 
+#: rows per ``predict_proba`` call when classifying many states at once
+MANY_ROWS = 4096
+
+
 class LearnedAtomClassifier:
     """One predicate's fitted classifier as a batched :class:`~apl.abstraction.AtomClassifier`.
 
@@ -195,6 +199,25 @@ class LearnedAtomClassifier:
         if not groundings:
             return np.zeros(0)
         return np.asarray(self.classifier.predict_proba(self._features(state, groundings)))[:, 1]
+
+    def many(
+        self, queries: Sequence[tuple[State, Sequence[tuple[Object, ...]]]]
+    ) -> list[NDArray[np.bool_]]:
+        """``self(state, groundings)`` for each (state, groundings) query, batched: rows of
+        all queries go to ``predict_proba`` together, ``MANY_ROWS`` at a time (an ensemble's
+        hidden activations for a batch are members x rows x width floats)."""
+        rows = [features(s, g, self.predicate.types) for s, g in queries if g]
+        if not rows:
+            return [np.zeros(0, dtype=bool) for _ in queries]
+        X = np.concatenate(rows)
+        truth = np.concatenate(
+            [
+                np.asarray(self.classifier.predict_proba(X[i : i + MANY_ROWS]))[:, 1] > 0.5
+                for i in range(0, len(X), MANY_ROWS)
+            ]
+        )
+        ends = np.cumsum([len(g) for _, g in queries])
+        return np.split(truth, ends[:-1])
 
     def member_proba(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
         """Per-member P(true), shape (k, n); a classifier without members counts as k = 1."""

@@ -33,7 +33,7 @@ from collections.abc import Hashable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
-from apl.abstraction import Interpretation, abstract
+from apl.abstraction import Interpretation, abstract_all
 from apl.learning.dataset import Transition
 from apl.operators import Operator
 from apl.structs import Controller, GroundAtom, LiftedAtom, Object, Predicate, Type, Variable
@@ -179,9 +179,10 @@ def learn_operators(
     interpretation always give the same operators, names and order.
     """
     groups: list[_Group] = []
-    for t in transitions:
-        before = abstract(t.state, predicates, interpretation)
-        after = abstract(t.next_state, predicates, interpretation)
+    states = [s for t in transitions for s in (t.state, t.next_state)]
+    abstracted = abstract_all(states, predicates, interpretation)
+    for i, t in enumerate(transitions):
+        before, after = abstracted[2 * i], abstracted[2 * i + 1]
         add, delete = after - before, before - after
         if not add and not delete:
             continue

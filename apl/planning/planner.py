@@ -18,6 +18,8 @@ class PlanStatus(StrEnum):
     SOLVED = "solved"
     UNSOLVABLE = "unsolvable"
     TIMEOUT = "timeout"
+    #: the planner stopped at a bound on its own work (not on time): nothing proven
+    BUDGET = "budget"
     ERROR = "error"
 
 

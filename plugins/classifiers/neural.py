@@ -50,6 +50,7 @@ import itertools
 import logging
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -179,15 +180,14 @@ class MLPEnsemble:
             return self
         self.n_features_ = X.shape[1]
         self.low_, self.scale_ = column_scaling(X, self.min_scale)
+        rows = self._distinct(X, y)
         with single_thread():
-            Xt = self._tensor(X)
-            yt = torch.as_tensor(np.asarray(y), dtype=torch.float32)
             members: dict[int, Params] = {}
             losses = np.full(self.n_members, np.inf)
             todo = list(range(self.n_members))
             self.n_iter_ = 0  # Adam steps, retries included (scikit-learn's n_iter_)
             for attempt in range(self.max_tries):
-                params, loss, failed = self._attempt(todo, attempt, Xt, yt)
+                params, loss, failed = self._attempt(todo, attempt, rows)
                 for j, i in enumerate(todo):
                     if i not in members or not failed[j] or loss[j] < losses[i]:
                         losses[i] = loss[j]
@@ -232,11 +232,10 @@ class MLPEnsemble:
             start = [ratio[None, :, None] * weight, bias + (shift @ weight)[:, None, :], *rest]
             old = (self.low_, self.scale_)
             self.low_, self.scale_ = low, scale
-            Xt = self._tensor(X)
-            yt = torch.as_tensor(np.asarray(y), dtype=torch.float32)
-            Xs, ys = self._rows([self.seed + i for i in range(weight.shape[0])], Xt, yt)
-            params, steps = self._train(start, Xs, ys, self.warm_iter)
-            losses, failed = self._assess(params, Xs, ys)
+            rows = self._distinct(X, y)
+            Xs, ys, ws = rows.members([self.seed + i for i in range(weight.shape[0])])
+            params, steps = self._train(start, Xs, ys, ws, self.warm_iter)
+            losses, failed = self._assess(params, Xs, ys, ws)
         if failed.any():
             self.low_, self.scale_ = old
             return False
@@ -247,54 +246,35 @@ class MLPEnsemble:
         return True
 
     def _attempt(
-        self, todo: list[int], attempt: int, X: torch.Tensor, y: torch.Tensor
+        self, todo: list[int], attempt: int, rows: _Rows
     ) -> tuple[Params, NDArray[np.float64], NDArray[np.bool_]]:
         """Train fresh weights for members ``todo``, batch by batch; their losses and failures."""
         seeds = [self.seed + i + attempt * self.n_members for i in todo]
-        Xs, ys = self._rows(seeds, X, y)
+        Xs, ys, ws = rows.members(seeds)
         size = max(1, self.batch_rows // Xs.shape[1])
         params: list[Params] = []
         steps = 0
         for start in range(0, len(todo), size):
             part = slice(start, start + size)
             init = self._init(seeds[part])
-            batch, n_steps = self._train(init, Xs[part], ys[part], self._max_iter())
+            batch, n_steps = self._train(init, Xs[part], ys[part], ws[part], self._max_iter())
             params.append(batch)
             steps = max(steps, n_steps)
         self.n_iter_ += steps
         stacked = [torch.cat(group) for group in zip(*params, strict=True)]
-        return stacked, *self._assess(stacked, Xs, ys)
+        return stacked, *self._assess(stacked, Xs, ys, ws)
 
-    def _rows(
-        self, seeds: Sequence[int], X: torch.Tensor, y: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Each member's training rows, stacked: (k, r, d) inputs and (k, r) labels.
-
-        With ``common_per_rare`` = r, a member trains on every example of the rarer
-        class and on r times as many of the commoner class (all of them if there are
-        fewer), drawn without replacement with the member's seed; r = 1 balances the
-        classes, as the authors' code does. Members thus see different subsets, which
-        makes them disagree away from the rare class's examples: the ensemble stays
-        uncertain where few labels constrain it, instead of agreeing on the common
-        class. With None, every member trains on every row.
-        """
-        labels = y.numpy() > 0.5
-        rare = labels if labels.sum() <= (~labels).sum() else ~labels
-        rare_idx, common_idx = np.flatnonzero(rare), np.flatnonzero(~rare)
-        if self.common_per_rare is None or rare_idx.size == 0:
-            return X.repeat(len(seeds), 1, 1), y.repeat(len(seeds), 1)
-        n_common = min(common_idx.size, math.ceil(self.common_per_rare * rare_idx.size))
-        picks = [
-            np.concatenate(
-                [
-                    rare_idx,
-                    np.sort(np.random.default_rng(s).choice(common_idx, n_common, replace=False)),
-                ]
-            )
-            for s in seeds
-        ]
-        index = torch.as_tensor(np.stack(picks))
-        return X[index], y[index]
+    def _distinct(self, X: FloatArray, y: NDArray[np.int_]) -> _Rows:
+        """The training set as its distinct labelled rows, scaled, with each row's place."""
+        labels = np.asarray(y).reshape(-1, 1).astype(np.float64)
+        unique, inverse = np.unique(np.hstack([X, labels]), axis=0, return_inverse=True)
+        return _Rows(
+            self._tensor(unique[:, :-1]),
+            torch.as_tensor(unique[:, -1], dtype=torch.float32),
+            inverse.reshape(-1),
+            labels[:, 0] > 0.5,
+            self.common_per_rare,
+        )
 
     def member_proba(self, X: FloatArray) -> FloatArray:
         X = np.asarray(X, dtype=np.float64)
@@ -342,9 +322,12 @@ class MLPEnsemble:
             h = torch.relu(torch.baddbmm(params[layer + 1], h, params[layer]))
         return torch.baddbmm(params[-1], h, params[-2]).squeeze(-1)
 
-    def _member_losses(self, params: Params, X: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        """Each member's mean binary cross-entropy on its own rows (X: (k, r, d), y: (k, r))."""
-        return self._row_losses(params, X, y).mean(dim=1)
+    def _member_losses(
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
+    ) -> torch.Tensor:
+        """Each member's mean binary cross-entropy on its own training rows: X (k, r, d) and
+        y (k, r) the distinct rows, w (k, r) each row's share of the member's rows."""
+        return (self._row_losses(params, X, y) * w).sum(dim=1)
 
     def _row_losses(self, params: Params, X: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """Binary cross-entropy of each member on each of its rows, shape (k, r)."""
@@ -353,15 +336,15 @@ class MLPEnsemble:
         )
 
     def _train(
-        self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor, max_iter: int
     ) -> tuple[Params, int]:
         """Train stacked members with the chosen solver; their weights and the steps taken."""
         if self.solver == "lbfgs":
-            return self._train_lbfgs(params, X, y, max_iter)
-        return self._train_adam(params, X, y, max_iter)
+            return self._train_lbfgs(params, X, y, w, max_iter)
+        return self._train_adam(params, X, y, w, max_iter)
 
     def _train_lbfgs(
-        self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor, max_iter: int
     ) -> tuple[Params, int]:
         """Per-member L-BFGS (:mod:`apl.learning.lbfgs`): each member its own curvature
         memory and line search, all evaluated in one batched pass; a member stops once its
@@ -373,16 +356,18 @@ class MLPEnsemble:
         """
         shapes = [tuple(p.shape[1:]) for p in params]
         flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1)
-        X64, y64 = X.double(), y.double()
+        X64, y64, w64 = X.double(), y.double(), w
+        used = (w > 0).numpy()
 
         def objective(
             x: NDArray[np.float64], idx: NDArray[np.int_]
         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
             rows_t, grad = _loss_and_grad(
-                _unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx]
+                _unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx], w64[idx]
             )
             rows = rows_t.numpy()
-            return rows.mean(axis=1), grad.numpy(), rows.max(axis=1) < self.tol
+            worst = np.where(used[idx], rows, 0.0).max(axis=1)
+            return (rows * w64[idx].numpy()).sum(axis=1), grad.numpy(), worst < self.tol
 
         with torch.no_grad():
             result = minimize(
@@ -392,7 +377,7 @@ class MLPEnsemble:
         return trained, int(result.iterations.max())
 
     def _train_adam(
-        self, params: Params, X: torch.Tensor, y: torch.Tensor, max_iter: int
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor, max_iter: int
     ) -> tuple[Params, int]:
         """Full-batch Adam until ``max_iter`` steps, until every member's loss on every
         one of its rows is below ``tol``, or until none has improved by
@@ -401,6 +386,7 @@ class MLPEnsemble:
         The stopping rule looks at the losses every ``_CHECK_EVERY`` steps only: the
         per-row test is one more forward pass, which every step would double.
         """
+        w = w.float()
         for p in params:
             p.requires_grad_(True)
         opt = torch.optim.Adam(params, lr=self.learning_rate, fused=True)
@@ -408,7 +394,7 @@ class MLPEnsemble:
         improved_at = np.zeros(params[0].shape[0], dtype=np.int64)
         for step in range(1, max_iter + 1):
             opt.zero_grad(set_to_none=True)
-            losses = self._member_losses(params, X, y)
+            losses = self._member_losses(params, X, y, w)
             losses.sum().backward()
             opt.step()
             if step % _CHECK_EVERY == 0:
@@ -419,22 +405,80 @@ class MLPEnsemble:
                 if (step - improved_at).min() >= self.patience:
                     break
                 with torch.no_grad():
-                    if float(self._row_losses(params, X, y).max()) < self.tol:
+                    rows = self._row_losses(params, X, y).masked_fill(w == 0, 0.0)
+                    if float(rows.max()) < self.tol:
                         break
         return [p.detach() for p in params], step
 
     def _assess(
-        self, params: Params, X: torch.Tensor, y: torch.Tensor
+        self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Each member's final loss, and whether it failed to train."""
+        used = (w > 0).numpy()
         with torch.no_grad():
-            losses = self._member_losses(params, X, y).double().numpy()
+            losses = self._member_losses(params, X, y, w).double().numpy()
             losses = np.nan_to_num(losses, nan=np.inf)
             predicted = (self._forward(params, X) > 0).numpy()
-        one_class = predicted.all(axis=1) | (~predicted).all(axis=1)
-        two_classes = (y.amin(dim=1) != y.amax(dim=1)).numpy()
+        one_class = ~((predicted & used).any(axis=1) & (~predicted & used).any(axis=1))
+        labels = y.numpy() > 0.5
+        two_classes = (labels & used).any(axis=1) & (~labels & used).any(axis=1)
         failed = (losses > self.fail_loss) | (one_class & two_classes)
         return losses, failed
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """A training set as its distinct rows: a mean loss over n rows is the mean over the
+    distinct ones weighted by how often each occurs, so training on the distinct rows
+    gives the same loss and gradient at a fraction of the cost (the entropy policy asks
+    about an atom in every state of an episode until the next retraining, and Ask All
+    labels unchanged atoms again in every state: Blocks' ``On`` had 380 labels and 56
+    distinct rows after two ``ask-all`` episodes, PickPlace1D's ``Covers`` 100 and 55
+    after 100 ``main`` transitions).
+
+    X (u, d) and y (u,) are the distinct scaled rows and labels, ``inverse`` (n,) the
+    distinct row of each original row, ``labels`` (n,) the original labels.
+    """
+
+    X: torch.Tensor
+    y: torch.Tensor
+    inverse: NDArray[np.int_]
+    labels: NDArray[np.bool_]
+    common_per_rare: float | None
+
+    def members(self, seeds: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Each member's training rows: (k, u, d) inputs, (k, u) labels and (k, u) weights,
+        a member's weights being its rows' counts over its number of rows.
+
+        With ``common_per_rare`` = r, a member trains on every example of the rarer
+        class and on r times as many of the commoner class (all of them if there are
+        fewer), drawn without replacement with the member's seed; r = 1 balances the
+        classes, as the authors' code does. Members thus see different subsets, which
+        makes them disagree away from the rare class's examples: the ensemble stays
+        uncertain where few labels constrain it, instead of agreeing on the common
+        class. With None, every member trains on every row.
+        """
+        labels = self.labels
+        rare = labels if labels.sum() <= (~labels).sum() else ~labels
+        rare_idx, common_idx = np.flatnonzero(rare), np.flatnonzero(~rare)
+        if self.common_per_rare is None or rare_idx.size == 0:
+            picks = [np.arange(labels.size)] * len(seeds)
+        else:
+            n_common = min(common_idx.size, math.ceil(self.common_per_rare * rare_idx.size))
+            picks = [
+                np.concatenate(
+                    [rare_idx, np.random.default_rng(s).choice(common_idx, n_common, replace=False)]
+                )
+                for s in seeds
+            ]
+        u = self.y.shape[0]
+        counts = np.stack([np.bincount(self.inverse[p], minlength=u) / p.size for p in picks])
+        k = len(seeds)
+        return (
+            self.X.expand(k, *self.X.shape),
+            self.y.expand(k, u),
+            torch.as_tensor(counts, dtype=torch.float64),
+        )
 
 
 def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
@@ -446,9 +490,12 @@ def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
     ]
 
 
-def _loss_and_grad(params: Params, X: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, ...]:
+def _loss_and_grad(
+    params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
+) -> tuple[torch.Tensor, ...]:
     """Each member's binary cross-entropy on each of its rows (a, r), and the gradient of
-    each member's mean over its rows with respect to its flattened parameters (a, n).
+    each member's loss, its rows' losses weighted by w (a, r), with respect to its
+    flattened parameters (a, n).
 
     ``params`` alternate stacked weights (a, in, out) and biases (a, 1, out), the last
     layer's logits going through the sigmoid folded into the loss; hidden layers are ReLU.
@@ -460,7 +507,7 @@ def _loss_and_grad(params: Params, X: torch.Tensor, y: torch.Tensor) -> tuple[to
         hidden.append(torch.relu(torch.baddbmm(params[layer + 1], hidden[-1], params[layer])))
     logits = torch.baddbmm(params[-1], hidden[-1], params[-2]).squeeze(-1)
     rows = torch.nn.functional.binary_cross_entropy_with_logits(logits, y, reduction="none")
-    delta = ((torch.sigmoid(logits) - y) / y.shape[1]).unsqueeze(-1)
+    delta = ((torch.sigmoid(logits) - y) * w).unsqueeze(-1)
     grads: list[torch.Tensor] = []
     for layer in range(len(params) - 2, -1, -2):
         below = hidden[layer // 2]

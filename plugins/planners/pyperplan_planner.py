@@ -40,21 +40,27 @@ class _Search:
     pop; ``timed_out`` says whether the search stopped for that reason.
     """
 
-    def __init__(self, task: Task, max_plans: int, deadline: float) -> None:
+    def __init__(
+        self, task: Task, max_plans: int, deadline: float, max_work: int | None = None
+    ) -> None:
         self.task = task
         self.max_plans = max_plans
         self.deadline = deadline
+        self.max_work = max_work
         self.heuristic = LmCutHeuristic(task)
         self.h_cache: dict[frozenset[str], float] = {}
         self.nodes_expanded = 0
         self.nodes_generated = 0
+        self.work = 0
         self.timed_out = False
+        self.out_of_work = False
 
     def _h(self, node: SearchNode) -> float:
         # LM-cut depends on the state only; tree search meets the same state often.
         value = self.h_cache.get(node.state)
         if value is None:
             value = self.h_cache[node.state] = self.heuristic(node)
+            self.work += len(self.task.operators)
         return value
 
     def plans(self) -> Iterator[list[str]]:
@@ -69,6 +75,9 @@ class _Search:
             if time.perf_counter() > self.deadline:
                 self.timed_out = True
                 return
+            if self.max_work is not None and self.work > self.max_work:
+                self.out_of_work = True
+                return
             _, _, _, node = heapq.heappop(frontier)
             if self.task.goal_reached(node.state):
                 yield [op.name for op in node.extract_solution()]
@@ -82,6 +91,8 @@ class _Search:
             for op, succ in self.task.get_successor_states(node.state):
                 if succ in on_path:
                     continue
+                if self.max_work is not None and self.work > self.max_work:
+                    break  # the next pop stops the search
                 child = make_child_node(node, op, succ)
                 h = self._h(child)
                 if h == _INF:
@@ -107,10 +118,21 @@ def _ground(domain: str, problem: str) -> Task:
 
 
 class PyperplanPlanner:
-    """A* with LM-cut on pyperplan's grounding; several plans in order of length on request."""
+    """A* with LM-cut on pyperplan's grounding; several plans in order of length on request.
+
+    ``max_work`` bounds the search by work, not time: the search stops (status BUDGET)
+    once its LM-cut evaluations times the task's ground operators exceed it, a count
+    proportional to the heuristic's cost, which is nearly all of the search's. None: no
+    bound but the timeout. See :class:`apl.plugins.planners.portfolio.PortfolioPlanner`.
+    """
 
     name = "pyperplan"
     multi_plan = True
+
+    def __init__(self, max_work: int | None = None) -> None:
+        if max_work is not None and max_work < 1:
+            raise ValueError(f"max_work must be at least 1 or None, got {max_work}")
+        self.max_work = max_work
 
     def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
         """Ground, then take the first ``max_plans`` plans the A* generator yields in time."""
@@ -125,19 +147,26 @@ class PyperplanPlanner:
                 message=f"pyperplan cannot parse or ground the task: {type(err).__name__}: {err}",
                 metrics={"plan_time_s": time.perf_counter() - start},
             )
-        search = _Search(task, max_plans, start + timeout)
+        search = _Search(task, max_plans, start + timeout, self.max_work)
         plans = list(itertools.islice(search.plans(), max_plans))
         metrics: dict[str, float] = {
             "plan_time_s": time.perf_counter() - start,
             "nodes_expanded": search.nodes_expanded,
             "nodes_generated": search.nodes_generated,
             "operators": len(task.operators),
+            "work": search.work,
         }
         if plans:
             return PlanResult(PlanStatus.SOLVED, plans=plans, metrics=metrics)
         if search.timed_out:
             return PlanResult(
                 PlanStatus.TIMEOUT, metrics=metrics, message=f"no plan within {timeout:g} s"
+            )
+        if search.out_of_work:
+            return PlanResult(
+                PlanStatus.BUDGET,
+                metrics=metrics,
+                message=f"no plan within a search budget of {self.max_work} (max_work)",
             )
         return PlanResult(
             PlanStatus.UNSOLVABLE, metrics=metrics, message="search space exhausted without a plan"

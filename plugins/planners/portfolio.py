@@ -1,0 +1,54 @@
+"""The default planner: pyperplan in-process while a task is small, SymK when it is not.
+
+Most abstract tasks apl meets are small (PickPlace1D's: a millisecond of in-process A*
+with LM-cut, no subprocess and no files), and a subprocess planner would cost more than
+the search: SymK's translator alone takes about a second. But pyperplan's LM-cut is pure
+Python, about 20 µs per ground operator per state, and early in a Blocks run, with learned
+operators of three parameters over six blocks (300-530 ground operators), A* found 8 plans
+for one task in 10 s and hit the 10-s timeout on two others, where SymK's C++ top-k
+search returned 8 plans in 2.4-5.5 s (docs/performance.md). So each task is first given
+to pyperplan with a work budget (``max_work``: LM-cut evaluations times ground
+operators), and only a task that exhausts it goes to SymK, with the time left. Both
+return the cheapest loop-free plans first, so the bilevel planner sees the same kind of
+sketches either way, and a task's outcome depends on the budget, not on the machine's
+load, unless the timeout fires.
+"""
+
+from __future__ import annotations
+
+import time
+
+from apl.planning.planner import PlanResult, PlanStatus
+from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
+from apl.plugins.planners.up_engines import SymkPlanner
+
+#: LM-cut evaluations x ground operators before a task goes to SymK: about 1 s of pyperplan
+#: here (20 µs per operator per evaluation), about what SymK's start-up costs; a PickPlace1D
+#: task needs a few hundred, the reference Blocks tasks up to 114,000 (1,353 evaluations x
+#: 84 operators), which then go to SymK
+MAX_WORK = 50_000
+
+
+class PortfolioPlanner:
+    """pyperplan within ``max_work``, then SymK on what is left of the timeout."""
+
+    name = "portfolio"
+    multi_plan = True
+
+    def __init__(self, max_work: int = MAX_WORK) -> None:
+        self.first = PyperplanPlanner(max_work=max_work)
+        self.then = SymkPlanner()
+
+    def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
+        start = time.perf_counter()
+        result = self.first.solve(domain, problem, max_plans=max_plans, timeout=timeout)
+        if result.status is not PlanStatus.BUDGET:
+            return result
+        left = timeout - (time.perf_counter() - start)
+        if left <= 0:
+            return PlanResult(PlanStatus.TIMEOUT, metrics=result.metrics, message=result.message)
+        second = self.then.solve(domain, problem, max_plans=max_plans, timeout=left)
+        metrics = {f"pyperplan_{k}": v for k, v in result.metrics.items()} | second.metrics
+        metrics["plan_time_s"] = time.perf_counter() - start
+        metrics["fallbacks"] = 1.0
+        return PlanResult(second.status, second.plans, metrics, second.message)
