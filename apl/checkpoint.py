@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from apl.domain import Domain
 from apl.io import atomic_write_text
 from apl.learning.dataset import AtomDataset, Transition
@@ -122,12 +124,64 @@ def load(path: Path, domain: Domain) -> Checkpoint:
             state = states[si]
             action = domain.controller(ctrl).action(_objects(state, names), params)
             transitions.append(Transition(state, action, states[sj]))
-        progress = Progress(**data["progress"])
+        progress = _progress(data["progress"])
+        rngs = _rngs(data["rngs"])
         controllers = {c.name: c for c in domain.controllers}
         samplers = SamplerMemory.from_json(data.get("samplers", {}), controllers)
+    except CheckpointError as err:
+        raise CheckpointError(f"{path}: {err}") from None
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as err:
         raise CheckpointError(f"{path}: damaged or from another domain: {err}") from None
-    return Checkpoint(progress, data["rngs"], dataset, transitions, samplers)
+    return Checkpoint(progress, rngs, dataset, transitions, samplers)
+
+
+_COUNTERS = ("episode", "transitions", "query_cost", "metrics_lines")
+
+
+def _progress(data: Any) -> Progress:
+    """The counters, refused unless each has its type and range: a resumed run acts on
+    them (``metrics_lines`` decides how much of metrics.jsonl is kept)."""
+    if not isinstance(data, dict):
+        raise CheckpointError(f"'progress' must be an object, got {type(data).__name__}")
+    unknown = set(data) - set(Progress.__dataclass_fields__)
+    if unknown:
+        raise CheckpointError(f"'progress' has unknown field(s) {', '.join(sorted(unknown))}")
+    for name in _COUNTERS:
+        value = data.get(name, 0)
+        if type(value) is not int or value < 0:
+            raise CheckpointError(
+                f"progress.{name} must be a whole number >= 0, got {json.dumps(value)}"
+            )
+    per_predicate = data.get("queries_per_predicate", {})
+    if not isinstance(per_predicate, dict) or not all(
+        isinstance(k, str) and type(v) is int and v >= 0 for k, v in per_predicate.items()
+    ):
+        raise CheckpointError(
+            "progress.queries_per_predicate must map predicate names to whole numbers >= 0"
+        )
+    if type(data.get("done", False)) is not bool:
+        raise CheckpointError(f"progress.done must be true or false, got {data['done']!r}")
+    elapsed = data.get("elapsed_s", 0.0)
+    if type(elapsed) not in (int, float) or not 0 <= elapsed < float("inf"):
+        raise CheckpointError(f"progress.elapsed_s must be seconds >= 0, got {elapsed!r}")
+    return Progress(**data)
+
+
+def _rngs(data: Any) -> dict[str, Any]:
+    """The generators' states, each checked by loading it into a fresh generator of the
+    kind the loop uses (numpy's PCG64), so a damaged one is named here, not at use."""
+    if not isinstance(data, dict):
+        raise CheckpointError(f"'rngs' must be an object, got {type(data).__name__}")
+    for name in ("loop", "explore"):
+        if name not in data:
+            raise CheckpointError(f"rngs.{name} is missing")
+        try:
+            np.random.PCG64().state = data[name]
+        except (TypeError, ValueError, KeyError) as err:
+            raise CheckpointError(
+                f"rngs.{name} is not a random generator's state ({type(err).__name__}: {err})"
+            ) from None
+    return data
 
 
 def _state(row: dict[str, Any], domain: Domain) -> State:

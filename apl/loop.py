@@ -208,10 +208,16 @@ class Run:
         self._since = time.perf_counter()
         self.rng.bit_generator.state = data.rngs["loop"]
         self.explore_rng.bit_generator.state = data.rngs["explore"]
-        if isinstance(self.parts.expert, OracleExpert) and "expert" in data.rngs:
-            self.parts.expert.set_rng_state(data.rngs["expert"])
-        if "domain" in data.rngs:
-            self.parts.domain.set_rng_state(data.rngs["domain"])
+        try:
+            if isinstance(self.parts.expert, OracleExpert) and "expert" in data.rngs:
+                self.parts.expert.set_rng_state(data.rngs["expert"])
+            if "domain" in data.rngs:
+                self.parts.domain.set_rng_state(data.rngs["domain"])
+        except (TypeError, ValueError, KeyError) as err:
+            raise RunError(
+                f"{path}: rngs.expert or rngs.domain is not a random generator's state "
+                f"({type(err).__name__}: {err})"
+            ) from None
         learner = self.parts.learner
         learner.dataset = data.dataset
         learner.transitions = data.transitions
@@ -224,10 +230,19 @@ class Run:
         remove_temporaries(self.dir)  # writes the stopped process never finished
         path = self.dir / "metrics.jsonl"
         lines = path.read_text().splitlines(keepends=True) if path.exists() else []
-        lines = lines[: self.progress.metrics_lines]
-        atomic_write_text(path, "".join(lines))
+        counted = self.progress.metrics_lines
+        if len(lines) < counted:
+            raise RunError(
+                f"{path} has {len(lines)} line(s) but the checkpoint counts {counted}: lines "
+                "were lost; restore the file from a backup, or start the run again"
+            )
+        lines = lines[:counted]
         if lines:
-            self.last_eval = json.loads(lines[-1])
+            try:
+                self.last_eval = json.loads(lines[-1])
+            except json.JSONDecodeError as err:
+                raise RunError(f"{path}:{counted}: not a JSON metrics line: {err}") from None
+        atomic_write_text(path, "".join(lines))
 
     def explore(self, on_progress: ProgressHook | None = None) -> None:
         """Episodes until the budget or the episode cap is reached."""
@@ -478,8 +493,12 @@ def read_config(run_dir: Path) -> LearnConfig:
         raise RunError(f"{run_dir} is not a run directory (no config.json)")
     try:
         data = json.loads(path.read_text())
+    except OSError as err:  # a folder, say
+        raise RunError(f"{path}: cannot read it: {err.strerror or err}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:  # binary: a pickle, say
         raise RunError(f"{path}: not valid JSON: {err}") from None
+    if not isinstance(data, dict):
+        raise RunError(f"{path}: expected a JSON object of settings, got {type(data).__name__}")
     return LearnConfig.from_mapping(data, source=str(path))
 
 

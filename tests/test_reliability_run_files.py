@@ -1,0 +1,112 @@
+"""A damaged run folder gets a one-line error naming the file and the field, and loses nothing.
+
+Each case edits one field of a finished run's checkpoint.json or config.json as a disk
+fault, a bad merge or a hand edit might, then runs ``apl learn --resume`` and ``apl plan
+--run``: each must refuse with exit code 2 and one ``apl: error:`` line, and the run's
+metrics.jsonl must be byte-for-byte as it was (a trusted negative ``metrics_lines`` used to
+delete lines at every resume).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from reliability_support import apl_here, learn_in_process, one_line_error
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("shared") / "run"
+    learn_in_process(path)
+    return path
+
+
+def _set(*keys: str, value: Any) -> Callable[[dict[str, Any]], None]:
+    def edit(data: dict[str, Any]) -> None:
+        for key in keys[:-1]:
+            data = data[key]
+        data[keys[-1]] = value
+
+    return edit
+
+
+def _drop(*keys: str) -> Callable[[dict[str, Any]], None]:
+    def edit(data: dict[str, Any]) -> None:
+        for key in keys[:-1]:
+            data = data[key]
+        del data[keys[-1]]
+
+    return edit
+
+
+CHECKPOINT_CASES = {
+    "negative metrics_lines": (
+        _set("progress", "metrics_lines", value=-2),
+        "progress.metrics_lines",
+    ),
+    "text metrics_lines": (_set("progress", "metrics_lines", value="x"), "progress.metrics_lines"),
+    "negative transitions": (_set("progress", "transitions", value=-5), "progress.transitions"),
+    "fractional episode": (_set("progress", "episode", value=1.5), "progress.episode"),
+    "text generator": (_set("rngs", "explore", value="hello"), "rngs.explore"),
+    "generator without a key": (_set("rngs", "loop", value={"state": 1}), "rngs.loop"),
+    "missing generator": (_drop("rngs", "loop"), "rngs.loop is missing"),
+    "list for rngs": (_set("rngs", value=[1, 2]), "'rngs' must be an object"),
+    "more lines counted than written": (
+        _set("progress", "metrics_lines", value=999),
+        "lines were lost",
+    ),
+}
+
+
+@pytest.mark.parametrize(
+    ("case", "command"),
+    [
+        (case, command)
+        for case in CHECKPOINT_CASES
+        for command in ("resume", "plan")
+        if not (command == "plan" and case == "more lines counted than written")  # no metrics
+    ],
+)
+def test_a_damaged_checkpoint_is_one_line_naming_the_field(
+    finished_run: Path, tmp_path: Path, case: str, command: str
+) -> None:
+    run = Path(shutil.copytree(finished_run, tmp_path / "run"))
+    edit, expected = CHECKPOINT_CASES[case]
+    path = run / "checkpoint.json"
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data))
+    before = (run / "metrics.jsonl").read_bytes()
+    args = (
+        ["plan", "--run", run, "--tasks", "1"] if command == "plan" else ["learn", "--resume", run]
+    )
+    error = one_line_error(apl_here(*args))
+    assert str(path) in error or str(run / "metrics.jsonl") in error, error
+    assert expected in error, error
+    assert (run / "metrics.jsonl").read_bytes() == before
+
+
+@pytest.mark.parametrize("content", ["null", "[1, 2]", "folder"])
+@pytest.mark.parametrize("command", ["resume", "plan"])
+def test_a_config_that_is_not_an_object_is_one_line(
+    finished_run: Path, tmp_path: Path, content: str, command: str
+) -> None:
+    run = Path(shutil.copytree(finished_run, tmp_path / "run"))
+    config = run / "config.json"
+    config.unlink()
+    if content == "folder":
+        config.mkdir()
+    else:
+        config.write_text(content)
+    before = (run / "metrics.jsonl").read_bytes()
+    args = (
+        ["plan", "--run", run, "--tasks", "1"] if command == "plan" else ["learn", "--resume", run]
+    )
+    error = one_line_error(apl_here(*args))
+    assert str(config) in error, error
+    assert (run / "metrics.jsonl").read_bytes() == before
