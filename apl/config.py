@@ -50,6 +50,11 @@ class ConfigError(ValueError):
     """A configuration key or value that cannot be used; the message says how to fix it."""
 
 
+#: the longest time limit a config may set (a year): the operating system's interval timer,
+#: which enforces ``fit_timeout``, refuses values past about 1e10 s
+MAX_SECONDS = 365 * 24 * 3600.0
+
+
 @dataclass(frozen=True)
 class LearnConfig:
     """Everything that decides a run. Two runs with equal configs give equal metrics."""
@@ -125,8 +130,12 @@ class LearnConfig:
                 raise ConfigError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
         for name in ("timeout", "glib_timeout", "fit_timeout"):
             value = getattr(self, name)
-            if value is not None and not value > 0:
-                raise ConfigError(f"{name} must be > 0, got {value}")
+            # setitimer refuses seconds past about 1e10 (fit_timeout is one): say it here
+            if value is not None and not 0 < value <= MAX_SECONDS:
+                raise ConfigError(
+                    f"{name} must be > 0 and at most {MAX_SECONDS:g} s, got {value}"
+                    + (" (leave fit_timeout out for no limit)" if name == "fit_timeout" else "")
+                )
         if not 0 <= self.transition_noise < math.inf:
             raise ConfigError(f"transition_noise must be >= 0, got {self.transition_noise}")
         if self.planner == "command" and not self.planner_command:

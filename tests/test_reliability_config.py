@@ -94,6 +94,9 @@ OUT_OF_RANGE: list[tuple[str, Any, str]] = [
     ("timeout", 0.0, "timeout must be > 0"),
     ("glib_timeout", -1.0, "glib_timeout must be > 0"),
     ("fit_timeout", 0.0, "fit_timeout must be > 0"),
+    ("fit_timeout", float("inf"), "at most 3.1536e+07 s, got inf (leave fit_timeout out"),
+    ("fit_timeout", 1e11, "fit_timeout must be > 0 and at most"),
+    ("timeout", float("nan"), "timeout must be > 0 and at most"),
     ("transition_noise", -0.5, "transition_noise must be >= 0"),
     ("transition_noise", float("nan"), "transition_noise must be >= 0"),
     *[(key, 0, f"{key} must be >= 1") for key in (
@@ -123,6 +126,8 @@ def test_out_of_range_values_are_refused(
         ("alhpa = 0.1\n", "unknown key 'alhpa'; did you mean 'alpha'?"),
         ("[classifier_options]\nmax_itr = 5\n", "unexpected keyword argument 'max_itr'; "
          "did you mean 'max_iter'?"),
+        ("[classifier_options]\nhidden = [-1]\n", "hidden must list layer widths >= 1"),
+        ("[classifier_options]\ntol = 0\n", "tol must be > 0"),
         ('classifier = "forest"\n[classifier_options]\nn_estimator = 5\n',
          "did you mean 'n_estimators'?"),
         ('classifier = "sklearn:sklearn.svm.SVC"\n[classifier_options]\ngama = 1.0\n',

@@ -155,6 +155,25 @@ class MLPEnsemble:
         self.common_per_rare = common_per_rare
         self.min_scale = min_scale
         self.seed = seed
+        self._check()  # here too, so a config's bad options fail before a run starts
+
+    def _check(self) -> None:
+        """Refuse hyperparameters no fit could use, naming the first one wrong."""
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
+            raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
+        if not self.hidden or not all(isinstance(h, int) and h >= 1 for h in self.hidden):
+            raise ValueError(f"hidden must list layer widths >= 1, got {list(self.hidden)}")
+        if self.history < 1 or self.batch_rows < 1:
+            raise ValueError("history and batch_rows must be at least 1")
+        if not 0 < self.tol < math.inf:
+            raise ValueError(f"tol must be > 0, got {self.tol}")
+        for name in ("learning_rate", "min_scale"):  # a zero learning rate: no learning
+            if not 0 <= getattr(self, name) < math.inf:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.common_per_rare is not None and not self.common_per_rare > 0:
+            raise ValueError(f"common_per_rare must be > 0 or None, got {self.common_per_rare}")
 
     def fit(self, X: FloatArray, y: NDArray[np.int_]) -> MLPEnsemble:
         """Train every member; retry failed ones with fresh weights; drop hopeless ones.
@@ -162,14 +181,7 @@ class MLPEnsemble:
         Member i's first attempt uses seed ``seed + i`` (as the authors' code does); its
         attempt t uses ``seed + i + t * n_members``, so results depend on the seed only.
         """
-        if self.solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
-        if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
-            raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
-        if self.history < 1:
-            raise ValueError(f"history must be at least 1, got {self.history}")
-        if self.common_per_rare is not None and not self.common_per_rare > 0:
-            raise ValueError(f"common_per_rare must be > 0 or None, got {self.common_per_rare}")
+        self._check()
         X = np.asarray(X, dtype=np.float64)
         if (
             self.warm_start
