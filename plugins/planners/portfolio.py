@@ -3,10 +3,10 @@
 Most abstract tasks apl meets are small (PickPlace1D's: a millisecond of in-process A*
 with LM-cut, no subprocess and no files), and a subprocess planner would cost more than
 the search: SymK's translator alone takes about a second. But pyperplan's LM-cut is pure
-Python, about 20 µs per ground operator per state, and early in a Blocks run, with learned
-operators of three parameters over six blocks (300-530 ground operators), A* found 8 plans
-for one task in 10 s and hit the 10-s timeout on two others, where SymK's C++ top-k
-search returned 8 plans in 2.4-5.5 s (docs/performance.md). So each task is first given
+Python, 5-19 µs per ground operator per state, and early in a Blocks run, with learned
+operators of three parameters over six blocks (320-870 ground operators), A* hit the 10-s
+timeout on tasks for which SymK's C++ top-k search returned 8 plans in 2.4-5.5 s
+(docs/planners.md). So each task is first given
 to pyperplan with a work budget (``max_work``: LM-cut evaluations times ground
 operators), and only a task that exhausts it goes to SymK, with the time left. Both
 return the cheapest loop-free plans first, so the bilevel planner sees the same kind of
@@ -22,11 +22,14 @@ from apl.planning.planner import PlanResult, PlanStatus
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.plugins.planners.up_engines import SymkPlanner
 
-#: LM-cut evaluations x ground operators before a task goes to SymK: about 1 s of pyperplan
-#: here (20 µs per operator per evaluation), about what SymK's start-up costs; a PickPlace1D
-#: task needs a few hundred, the reference Blocks tasks up to 114,000 (1,353 evaluations x
-#: 84 operators), which then go to SymK
-MAX_WORK = 50_000
+#: LM-cut evaluations x ground operators before a task goes to SymK: 1-4 s of pyperplan
+#: here (5-19 µs per operator per evaluation, measured on learned Blocks domains). A
+#: PickPlace1D task needs a few hundred, the reference Blocks tasks up to 114,000 (1,353
+#: evaluations x 84 operators), the tasks of a Blocks run's first retraining up to 149,000
+#: (1 s); tasks that hit the 10-s timeout had done 535,000-550,000. A lower budget (50,000
+#: was tried) sent the first retraining's 1-s tasks to SymK, which takes 3-5 s on a busy
+#: machine: 13.7 s instead of 4.3 s for 12 tasks
+MAX_WORK = 200_000
 
 
 class PortfolioPlanner:
