@@ -1,0 +1,140 @@
+"""Whole learning runs that must solve tasks: the suite fails when active learning breaks.
+
+Each run is the loop as ``apl learn`` runs it, seeded, with real components throughout,
+evaluated at its start and its end. The bars come from runs of this build measured on 17
+December 2026 (``python /tmp`` script calling these tests' helpers; the figures are in
+docs/results.md, "Learning runs in the suite"), set below what was measured:
+
+* PickPlace1D ``main``, seed 0, 90 transitions, 50 tasks: measured 50/50 at a query cost
+  of 103 (session 4's committed seed-0 run: 49/50 at 90, and only 4/50 at 30: this seed
+  learns ``Covers`` between 60 and 75 transitions). Bar: 45/50. ``ask-all``'s query cost
+  after 30 transitions: 280, more than ``main`` asks in 90.
+* Two Rooms ``main``, seed 0, 60 transitions, 20 tasks: measured 16/20 at a query cost of
+  414, 3 of the first 5 tasks solved with plans the reference domain accepts. Bars: 12/20,
+  and 2 of 5.
+
+The plans of the solved tasks are then checked against the *reference* domain: the states
+an executed plan passes through, abstracted by the expert, must be a plan of the
+reference operators that unified-planning's validator accepts, so a task counted solved
+was solved by a sequence of real operator applications.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from apl.abstraction import abstract
+from apl.cli.plan import oracle_planner
+from apl.config import LearnConfig
+from apl.domain import Domain
+from apl.loop import Run, build, learned_planner
+from apl.operators import ground_operators
+from apl.pddl.writer import pddl_name
+from apl.planning.bilevel import BilevelConfig
+from apl.registry import Registry
+from apl.structs import Action, Task
+from apl.testing.planners import validate_plan
+
+REGISTRY = Registry.discover(use_env=False)
+#: tasks of 50 that PickPlace1D ``main`` must solve after 90 transitions (measured: 50)
+MAIN_PP_SOLVED = 45
+
+
+def _learn(tmp_path: Path, **config: Any) -> tuple[Path, list[dict[str, Any]]]:
+    config.setdefault("eval_every", 1000)  # the initial and the final evaluation
+    run_dir = tmp_path / f"{config['domain']}-{config['approach']}"
+    learn = LearnConfig(**config)
+    run = Run(learn, run_dir, build(learn, REGISTRY, run_dir))
+    run.start()
+    run.explore()
+    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+    return run_dir, [json.loads(line) for line in lines]
+
+
+def reference_plan(domain: Domain, task: Task, actions: list[Action]) -> tuple[list[str], bool]:
+    """The reference operators' plan that ``actions`` executes, read off the expert's
+    abstraction of each state they pass through, and whether the expert says the goal
+    holds at the end (the evaluation's verdict). A step that no reference operator explains
+    (exactly its preconditions held, exactly its effects happened) is written as
+    ``(unexplained)``, which no validator accepts."""
+    expert = domain.expert_interpretation()
+    ground = ground_operators(domain.reference_operators(), task.objects)
+    state = task.init
+    before = abstract(state, domain.predicates, expert)
+    plan = []
+    for action in actions:
+        state = domain.simulate(state, action)
+        after = abstract(state, domain.predicates, expert)
+        if after != before:
+            step = next(
+                (
+                    op
+                    for op in ground
+                    if op.operator.controller == action.controller
+                    and op.applicable(before)
+                    and op.apply(before) == after
+                ),
+                None,
+            )
+            if step is None:
+                plan.append("(unexplained)")
+            else:
+                names = [step.name, *(o.name for o in step.objects)]
+                plan.append(f"({' '.join(map(pddl_name, names))})")
+        before = after
+    return plan, task.goal <= before
+
+
+def check_solved_plans_on_the_reference_domain(run_dir: Path, domain_name: str, n: int) -> int:
+    """Plan the first ``n`` evaluation tasks with the run's models; the plan of every task
+    solved (by the evaluation's standard: the expert says the goal holds after executing
+    it) must be valid in the reference domain. Returns the number solved."""
+    config = BilevelConfig()
+    portfolio = REGISTRY.create("planners", "portfolio")
+    domain, planner = learned_planner(run_dir, REGISTRY, portfolio, config)
+    reference = oracle_planner(domain, REGISTRY.create("planners", "pyperplan"), config)
+    solved = 0
+    for i, task in enumerate(domain.sample_tasks("test", n, 0)):
+        result = planner.plan(task, np.random.default_rng([0, i]))
+        if not result.solved:
+            continue
+        plan, reached = reference_plan(domain, task, result.actions)
+        if not reached:  # an execution failure, which the evaluation counts as such
+            continue
+        solved += 1
+        assert validate_plan(reference.domain_text, reference.problem_text(task), plan), (
+            domain_name,
+            i,
+            plan,
+        )
+    return solved
+
+
+def test_main_on_pickplace1d_solves_tasks_asking_less_than_ask_all(tmp_path: Path) -> None:
+    main_dir, main = _learn(
+        tmp_path, domain="pickplace1d", approach="main", seed=0, transitions=90, eval_tasks=50
+    )
+    # Ask All's query cost only grows with the budget, so asking less in 90 transitions
+    # than it asks in 30 is asking less than it would in 90 (a third of the test's time)
+    _, ask_all = _learn(
+        tmp_path, domain="pickplace1d", approach="ask-all", seed=0, transitions=30, eval_tasks=5
+    )
+    assert main[0]["solved"] <= 5  # the demonstrations alone leave the tasks to learning
+    assert main[-1]["transitions"] == 90 and ask_all[-1]["transitions"] == 30
+    assert main[-1]["solved"] >= MAIN_PP_SOLVED, main[-1]
+    assert main[-1]["query_cost"] < ask_all[-1]["query_cost"], (main[-1], ask_all[-1])
+    assert check_solved_plans_on_the_reference_domain(main_dir, "pickplace1d", 10) >= 8
+
+
+@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
+def test_main_on_two_rooms_solves_tasks(tmp_path: Path) -> None:
+    run_dir, lines = _learn(
+        tmp_path, domain="two_rooms", approach="main", seed=0, transitions=60, eval_tasks=20
+    )
+    assert lines[0]["solved"] <= 2 and lines[-1]["solved"] >= 12, lines[-1]
+    assert check_solved_plans_on_the_reference_domain(run_dir, "two_rooms", 5) >= 2
