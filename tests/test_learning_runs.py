@@ -12,6 +12,8 @@ docs/results.md, "Learning runs in the suite"), set below what was measured:
 * Two Rooms ``main``, seed 0, 60 transitions, 20 tasks: measured 16/20 at a query cost of
   414, 3 of the first 5 tasks solved with plans the reference domain accepts. Bars: 12/20,
   and 2 of 5.
+* Blocks ``main`` (slow tier), seed 0, 100 transitions, 20 tasks: measured 17/20 at a query
+  cost of 883, 5 of the first 5 with valid reference plans. Bars: 12/20, and 3 of 5.
 
 The plans of the solved tasks are then checked against the *reference* domain: the states
 an executed plan passes through, abstracted by the expert, must be a plan of the
@@ -138,3 +140,12 @@ def test_main_on_two_rooms_solves_tasks(tmp_path: Path) -> None:
     )
     assert lines[0]["solved"] <= 2 and lines[-1]["solved"] >= 12, lines[-1]
     assert check_solved_plans_on_the_reference_domain(run_dir, "two_rooms", 5) >= 2
+
+
+@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
+def test_main_on_blocks_solves_tasks(tmp_path: Path) -> None:
+    run_dir, lines = _learn(
+        tmp_path, domain="blocks", approach="main", seed=0, transitions=100, eval_tasks=20
+    )
+    assert lines[0]["solved"] == 0 and lines[-1]["solved"] >= 12, lines[-1]
+    assert check_solved_plans_on_the_reference_domain(run_dir, "blocks", 5) >= 3
