@@ -18,19 +18,28 @@ def _error(message: object) -> None:
     sys.exit(2)
 
 
+_INTERRUPTED = 130  # the shell's code for a process stopped by SIGINT (128 + 2)
+
+
+def _interrupted() -> None:
+    print(
+        "apl: interrupted; what was saved is kept (resume a run with --resume RUN)",
+        file=sys.stderr,
+    )
+    sys.exit(_INTERRUPTED)
+
+
 def main() -> None:
     """Run the app; usage errors and library errors become one line and exit code 2."""
     try:
         code = app(standalone_mode=False)  # returns the code of a typer.Exit raised inside
+        if code == _INTERRUPTED:  # typer turns Ctrl-C into this code, not an exception
+            _interrupted()
         sys.exit(code if isinstance(code, int) else 0)
     except typer.Exit as done:
         sys.exit(done.exit_code)
     except (typer.Abort, KeyboardInterrupt):
-        print(
-            "apl: interrupted; what was saved is kept (resume a run with --resume RUN)",
-            file=sys.stderr,
-        )
-        sys.exit(130)
+        _interrupted()
     except TyperException as err:  # usage errors: unknown option, bad value
         format_message = getattr(err, "format_message", None)
         _error(format_message() if callable(format_message) else err)

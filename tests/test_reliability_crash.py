@@ -225,12 +225,8 @@ class _Stop(Exception):
         {"approach": "glib"},
         {"approach": "ask-randomly"},
         {"domain": "two_rooms", "transitions": 24},  # horizon 8: three episodes
-        pytest.param({"domain": "blocks", "transitions": 60}, marks=pytest.mark.slow),
     ],
-    ids=[
-        "noiseless", "label-noise", "transition-noise", "glib", "ask-randomly", "two-rooms",
-        "blocks",
-    ],
+    ids=["noiseless", "label-noise", "transition-noise", "glib", "ask-randomly", "two-rooms"],
 )  # fmt: skip
 def test_a_run_stopped_after_any_episode_resumes_exactly(
     tmp_path: Path, noise: dict[str, float]

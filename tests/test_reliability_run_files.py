@@ -110,3 +110,20 @@ def test_a_config_that_is_not_an_object_is_one_line(
     error = one_line_error(apl_here(*args))
     assert str(config) in error, error
     assert (run / "metrics.jsonl").read_bytes() == before
+
+
+def test_ctrl_c_says_what_was_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C in a run (typer turns it into exit code 130, not an exception) prints the
+    one line that says the saved part is kept and how to resume, and exits 130."""
+    from apl.loop import Run
+
+    def interrupted(self: Run, *args: Any, **kwargs: Any) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Run, "explore", interrupted)
+    result = apl_here("learn", "--transitions", "3", "--tasks", "1", "--out", tmp_path / "run")
+    assert result.returncode == 130
+    assert result.stderr.strip().splitlines()[-1] == (
+        "apl: interrupted; what was saved is kept (resume a run with --resume RUN)"
+    )
+    assert (tmp_path / "run" / "config.json").exists()
