@@ -179,10 +179,12 @@ def learn_operators(
     interpretation always give the same operators, names and order.
     """
     groups: list[_Group] = []
-    states = [s for t in transitions for s in (t.state, t.next_state)]
-    abstracted = abstract_all(states, predicates, interpretation)
-    for i, t in enumerate(transitions):
-        before, after = abstracted[2 * i], abstracted[2 * i + 1]
+    # an episode's next state is its next transition's state: abstract each state once
+    states = {id(s): s for t in transitions for s in (t.state, t.next_state)}
+    atoms = abstract_all(list(states.values()), predicates, interpretation)
+    abstracted = dict(zip(states, atoms, strict=True))
+    for t in transitions:
+        before, after = abstracted[id(t.state)], abstracted[id(t.next_state)]
         add, delete = after - before, before - after
         if not add and not delete:
             continue
