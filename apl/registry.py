@@ -11,21 +11,28 @@ Some groups also take a prefixed name that builds a plugin from its suffix: ``up
 any unified-planning engine, ``sklearn:module.Class`` for any scikit-learn classifier,
 ``expert:DOMAIN`` for DOMAIN's expert interpretation in place of learned classifiers.
 
-A plugin that fails to import is reported with its error, never silently skipped. The
-registry is an ordinary object made per command, not module-level state.
+A plugin that fails to import is reported with its error, never silently skipped: whatever
+its import raises, ``SystemExit`` and ``KeyboardInterrupt`` included, is the plugin's fault
+and is recorded, unless the user pressed Ctrl-C during it (:func:`_contained`). A name not
+found while some plugin file is broken names the broken files in its error. The registry
+is an ordinary object made per command, not module-level state.
 """
 
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib
 import importlib.metadata
 import importlib.util
 import inspect
 import os
 import re
+import signal
 import sys
-from collections.abc import Callable, Iterable
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -86,9 +93,58 @@ def plugin(group: str, name: str) -> Callable[[T], T]:
     return mark
 
 
+@contextmanager
+def _ctrl_c_watch() -> Iterator[list[int]]:
+    """While the block runs, record each SIGINT (the user's Ctrl-C) in the list yielded,
+    then act on it as before; only the main thread receives signals, so elsewhere there
+    is nothing to watch, and a SIGINT that is ignored needs no watching either."""
+    pressed: list[int] = []
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or previous in (
+        signal.SIG_IGN,
+        None,
+    ):
+        yield pressed
+        return
+
+    def record(signum: int, frame: Any) -> None:
+        pressed.append(signum)
+        if callable(previous):
+            previous(signum, frame)
+        raise KeyboardInterrupt  # SIG_DFL would end the process; this ends it with the line
+
+    signal.signal(signal.SIGINT, record)
+    try:
+        yield pressed
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+class _ImportFailed(Exception):
+    """A plugin module's import raised; the message is ``TYPE: message`` on one line."""
+
+
+def _contained(load: Callable[[], T]) -> T:
+    """``load()`` (a plugin module's import), with anything it raises as :class:`_ImportFailed`.
+
+    ``SystemExit``, ``KeyboardInterrupt`` and every other ``BaseException`` raised by the
+    module's own code are its fault, not a reason to end apl; only a ``KeyboardInterrupt``
+    while the user really pressed Ctrl-C goes on up.
+    """
+    with _ctrl_c_watch() as pressed:
+        try:
+            return load()
+        except BaseException as err:
+            if pressed and isinstance(err, KeyboardInterrupt):
+                raise
+            text = " ".join(str(err).split())
+            what = f"{type(err).__name__}: {text}" if text else type(err).__name__
+            raise _ImportFailed(what) from err
+
+
 def _import_ref(ref: str) -> Any:
     module, _, attr = ref.partition(":")
-    mod = importlib.import_module(module)
+    mod = _contained(functools.partial(importlib.import_module, module))
     try:
         return getattr(mod, attr)
     except AttributeError:
@@ -101,7 +157,9 @@ class Registry:
 
     entries: dict[str, dict[str, str | Any]] = field(default_factory=dict)
     sources: dict[str, dict[str, str]] = field(default_factory=dict)
-    broken: dict[str, dict[str, str]] = field(default_factory=dict)
+    #: source ("file PATH", "entry point REF") -> what is wrong with it, a phrase that
+    #: follows "plugin SOURCE": "failed to import: ZeroDivisionError: division by zero"
+    broken: dict[str, str] = field(default_factory=dict)
 
     @classmethod
     def discover(cls, plugin_dirs: Iterable[str | Path] = (), use_env: bool = True) -> Registry:
@@ -120,9 +178,9 @@ class Registry:
 
     def _add(self, group: str, name: str, ref: str | Any, source: str) -> None:
         if not _NAME.match(name) or ".." in name:
-            self.broken.setdefault("?", {})[source] = (
-                f"invalid {group[:-1]} name {name!r}, not registered; use letters, digits, "
-                "'_', '-' and '.', starting with a letter or digit"
+            self.broken[source] = (
+                f"has an invalid {group[:-1]} name {name!r}, not registered; use letters, "
+                "digits, '_', '-' and '.', starting with a letter or digit"
             )
             return
         self.entries.setdefault(group, {})[name] = ref
@@ -140,13 +198,10 @@ class Registry:
         for path in sorted(directory.glob("*.py")):
             mod_name = f"apl_dropin_{path.stem}"
             try:
-                spec = importlib.util.spec_from_file_location(mod_name, path)
-                assert spec is not None and spec.loader is not None
-                module = importlib.util.module_from_spec(spec)
-                sys.modules[mod_name] = module
-                spec.loader.exec_module(module)
-            except Exception as err:  # a broken plugin file is reported, not hidden
-                self.broken.setdefault("?", {})[f"file {path}"] = f"{type(err).__name__}: {err}"
+                module = _contained(functools.partial(_exec_file, mod_name, path))
+            except _ImportFailed as err:  # a broken plugin file is reported, not hidden
+                sys.modules.pop(mod_name, None)
+                self.broken[f"file {path}"] = f"failed to import: {err}"
                 continue
             for obj in vars(module).values():
                 mark = getattr(obj, _MARK, None)
@@ -169,8 +224,9 @@ class Registry:
         table = self.entries.get(group, {})
         if name not in table:
             choices = ", ".join(self.names(group) + [f"{p}:NAME" for p in PREFIXES.get(group, {})])
+            broken = "".join(f"; plugin {source} {why}" for source, why in self.broken.items())
             raise PluginError(
-                f"unknown {group[:-1].replace('_', ' ')} {name!r}; choose one of {choices}"
+                f"unknown {group[:-1].replace('_', ' ')} {name!r}{broken}; choose one of {choices}"
             )
         ref = table[name]
         if isinstance(ref, str):
@@ -182,13 +238,10 @@ class Registry:
     def _resolve(self, group: str, name: str, ref: str) -> Any:
         try:
             return _import_ref(ref)
-        except PluginError:
-            raise
-        except Exception as err:
+        except _ImportFailed as err:
             raise PluginError(
-                f"{group[:-1]} plugin {name!r} ({ref}) failed to import: "
-                f"{type(err).__name__}: {err}"
-            ) from err
+                f"{group[:-1]} plugin {name!r} ({ref}) failed to import: {err}"
+            ) from None
 
     def create(self, group: str, name: str, **kwargs: Any) -> Any:
         """Load ``name`` and call it with ``kwargs``; errors name the plugin."""
@@ -210,6 +263,16 @@ class Registry:
             except PluginError as err:
                 report[name] = str(err)
         return report
+
+
+def _exec_file(mod_name: str, path: Path) -> Any:
+    """Import the drop-in file ``path`` as the module ``mod_name``."""
+    spec = importlib.util.spec_from_file_location(mod_name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[mod_name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def _closest(factory: Callable[..., Any], err: TypeError) -> str:

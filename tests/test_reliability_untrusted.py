@@ -117,9 +117,13 @@ def test_a_plugin_name_that_could_leave_a_folder_is_not_registered(tmp_path: Pat
         "class Fine(PickPlace1D): pass\n"
     )
     result = apl_here("plugins", "--plugins", folder)
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 2, result.stderr  # a broken plugin is an error
     assert "fine_name" in result.stdout
-    assert "invalid domain name '../../outside', not registered" in result.stdout
+    assert result.stderr.strip().splitlines() == [
+        f"apl: error: plugin file {folder / 'sneaky.py'} has an invalid domain name "
+        "'../../outside', not registered; use letters, digits, '_', '-' and '.', starting "
+        "with a letter or digit"
+    ]
     refused = apl_here("learn", "--plugins", folder, "--domain", "../../outside")
     assert refused.returncode == 2 and not (tmp_path.parent / "outside").exists()
 
