@@ -183,9 +183,12 @@ class LearnConfig:
     @classmethod
     def from_toml(cls, path: Path) -> LearnConfig:
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_bytes().decode("utf-8"))
         except OSError as err:
             raise ConfigError(f"{path}: cannot read: {err.strerror}") from None
+        except UnicodeDecodeError as err:  # a binary file, say
+            line = err.object[: err.start].count(b"\n") + 1
+            raise ConfigError(f"{path}:{line}: not TOML: not UTF-8 text ({err.reason})") from None
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"{path}: not valid TOML: {err}") from None
         return cls.from_mapping(data, source=str(path))

@@ -229,19 +229,9 @@ class Run:
         self.load()
         remove_temporaries(self.dir)  # writes the stopped process never finished
         path = self.dir / "metrics.jsonl"
-        lines = path.read_text().splitlines(keepends=True) if path.exists() else []
-        counted = self.progress.metrics_lines
-        if len(lines) < counted:
-            raise RunError(
-                f"{path} has {len(lines)} line(s) but the checkpoint counts {counted}: lines "
-                "were lost; restore the file from a backup, or start the run again"
-            )
-        lines = lines[:counted]
+        lines = _counted_metrics(path, self.progress.metrics_lines)
         if lines:
-            try:
-                self.last_eval = json.loads(lines[-1])
-            except json.JSONDecodeError as err:
-                raise RunError(f"{path}:{counted}: not a JSON metrics line: {err}") from None
+            self.last_eval = json.loads(lines[-1])
         atomic_write_text(path, "".join(lines))
 
     def explore(self, on_progress: ProgressHook | None = None) -> None:
@@ -455,6 +445,36 @@ class Run:
             "tasks": last.get("tasks"),
             "done": self.progress.done,
         }
+
+
+#: the whole-number fields of a metrics line
+_METRIC_COUNTS = ("episode", "transitions", "query_cost", "labelled_atoms", "operators", "tasks",
+                  "solved", "planning_failures", "execution_failures", "timeouts")  # fmt: skip
+
+
+def _counted_metrics(path: Path, counted: int) -> list[str]:
+    """The first ``counted`` lines of ``path`` (metrics.jsonl), each refused unless it is a
+    JSON object whose counts are whole numbers >= 0; lines after them are not the run's."""
+    raw = path.read_bytes().splitlines(keepends=True) if path.exists() else []
+    if len(raw) < counted:
+        raise RunError(
+            f"{path} has {len(raw)} line(s) but the checkpoint counts {counted}: lines "
+            "were lost; restore the file from a backup, or start the run again"
+        )
+    lines = []
+    for number, line in enumerate(raw[:counted], start=1):
+        try:
+            text = line.decode("utf-8")
+            data = json.loads(text)
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise RunError(f"{path}:{number}: not a JSON metrics line: {err}") from None
+        if not isinstance(data, dict):
+            raise RunError(f"{path}:{number}: not a metrics line: not a JSON object")
+        for key in _METRIC_COUNTS:
+            if key in data and (type(data[key]) is not int or data[key] < 0):
+                raise RunError(f"{path}:{number}: {key} must be a whole number >= 0")
+        lines.append(text.rstrip("\r\n") + "\n")  # the next line is written after it
+    return lines
 
 
 @contextmanager

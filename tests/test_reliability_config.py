@@ -150,6 +150,15 @@ def test_a_missing_config_file_is_refused(tmp_path: Path) -> None:
     assert f"{tmp_path / 'nope.toml'}: cannot read" in error
 
 
+def test_a_config_file_that_is_not_text_is_refused(tmp_path: Path) -> None:
+    """A binary file given as the config: one line naming it, not a UnicodeDecodeError."""
+    config = tmp_path / "config.toml"
+    config.write_bytes(b"seed = 1\n\x80\x81\x00binary")
+    error = one_line_error(apl_here("learn", "--config", config, "--out", tmp_path / "run"))
+    assert f"{config}:2: not TOML: not UTF-8 text" in error, error
+    assert not (tmp_path / "run").exists()
+
+
 # --- command-line options -----------------------------------------------------------------
 
 

@@ -243,6 +243,47 @@ def test_a_missing_domain_file_is_refused_in_one_line(run_dir: Path, tmp_path: P
     assert f"{tmp_path / 'nope.pddl'}: cannot read" in error
 
 
+NESTED = "(and " * 100_000 + "(HandEmpty ?robot)" + ")" * 100_000
+
+#: a file that is not text, or nests deeper than the parser's stack: (its bytes, line, what)
+UNREADABLE: dict[str, tuple[bytes, int, str]] = {
+    "not UTF-8": (
+        _reference_text()
+        .replace("(HandEmpty ?robot))", "(HandEmpty ?r\xf6bot))", 1)
+        .encode("latin-1"),
+        13,
+        "not UTF-8 text (byte 0xf6",
+    ),
+    "nested 100,000 deep": (
+        _reference_text().replace("(and (HandEmpty ?robot))", NESTED, 1).encode(),
+        13,
+        "parentheses nested more than 32 deep",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(UNREADABLE))
+def test_a_file_that_is_not_text_or_nests_too_deep_is_refused_in_one_line(
+    run_dir: Path, tmp_path: Path, case: str
+) -> None:
+    """Not a UnicodeDecodeError or "maximum recursion depth exceeded" without a line."""
+    content, line, what = UNREADABLE[case]
+    path = tmp_path / "edited.pddl"
+    path.write_bytes(content)
+    error = one_line_error(apl_here("plan", "--run", run_dir, "--domain-file", path))
+    assert f"{path}:{line}: {what}" in error, error
+
+
+def test_formulas_nested_up_to_the_limit_still_read() -> None:
+    """A precondition nested 28 deep (31 with the domain, the action and the atom) reads
+    back to the reference operators."""
+    d = PickPlace1D()
+    deep = "(and " * 28 + "(HandEmpty ?robot)" + ")" * 28
+    text = _reference_text().replace("(and (HandEmpty ?robot))", deep, 1)
+    read = read_domain(text, types=d.types, predicates=d.predicates, controllers=d.controllers)
+    assert read == list(d.reference_operators())
+
+
 # --- property: random operator sets round-trip through the writer -------------------------
 
 #: PDDL words a name could collide with, in mixed case; the writer must escape them

@@ -91,6 +91,32 @@ def test_a_damaged_checkpoint_is_one_line_naming_the_field(
     assert (run / "metrics.jsonl").read_bytes() == before
 
 
+#: a damaged counted line of metrics.jsonl: (line number, what it becomes, what the error says)
+METRICS_CASES: dict[str, tuple[int, bytes, str]] = {
+    "garbled first line": (1, b'{"episode": 0, "solv', "1: not a JSON metrics line"),
+    "not UTF-8": (2, b'{"episode": 1, "solved": "\xff\xfe"}', "2: not a JSON metrics line"),
+    "a number": (1, b"7", "1: not a metrics line: not a JSON object"),
+    "negative count": (2, b'{"episode": 1, "solved": -4}', "2: solved must be a whole number"),
+}
+
+
+@pytest.mark.parametrize("case", list(METRICS_CASES))
+def test_a_damaged_counted_metrics_line_is_one_line_naming_file_and_line(
+    finished_run: Path, tmp_path: Path, case: str
+) -> None:
+    """Any counted line, not only the last, and the file is left as it was."""
+    run = Path(shutil.copytree(finished_run, tmp_path / "run"))
+    number, content, expected = METRICS_CASES[case]
+    path = run / "metrics.jsonl"
+    lines = path.read_bytes().splitlines(keepends=True)
+    assert len(lines) > 2
+    lines[number - 1] = content + b"\n"
+    path.write_bytes(b"".join(lines))
+    error = one_line_error(apl_here("learn", "--resume", run))
+    assert f"{path}:{expected}" in error, error
+    assert path.read_bytes() == b"".join(lines)
+
+
 @pytest.mark.parametrize("content", ["null", "[1, 2]", "folder"])
 @pytest.mark.parametrize("command", ["resume", "plan"])
 def test_a_config_that_is_not_an_object_is_one_line(

@@ -19,6 +19,10 @@ from apl.operators import Operator
 from apl.pddl.writer import Names, apl_name, pddl_name
 from apl.structs import Controller, LiftedAtom, Predicate, Type, Variable
 
+#: how deep parentheses may nest: unified-planning's parser recurses about 20 frames a level
+#: and fails past 45 or so; a domain apl writes nests 4 deep
+MAX_NESTING = 32
+
 _CONTROLLER_COMMENT = re.compile(r";\s*controller:\s*([A-Za-z][A-Za-z0-9_]*)\s*\(([^)]*)\)")
 _ACTION = re.compile(r"\(\s*:action\s+([^\s()]+)", re.IGNORECASE)
 
@@ -62,6 +66,7 @@ def read_domain(
     from unified_planning.environment import get_environment
     from unified_planning.io import PDDLReader
 
+    _check_nesting(text, source)
     env = get_environment()
     env.credits_stream = None
     env.error_used_name = False  # PDDL lets an object share a type's name; so does apl
@@ -126,6 +131,20 @@ def read_domain(
         except ValueError as err:
             raise PDDLError(f"{where}: {err}") from None
     return operators
+
+
+def _check_nesting(text: str, source: str) -> None:
+    """Refuse parentheses nested deeper than :data:`MAX_NESTING`, at the line where they
+    first are, before the parser runs out of stack ("maximum recursion depth exceeded")."""
+    depth = 0
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        for char in line.partition(";")[0]:  # a comment runs to the end of its line
+            depth += (char == "(") - (char == ")")
+            if depth > MAX_NESTING:
+                raise PDDLError(
+                    f"{source}:{lineno}: parentheses nested more than {MAX_NESTING} deep; "
+                    "apl reads formulas up to that depth"
+                )
 
 
 def _lift(
@@ -225,9 +244,14 @@ def read_domain_file(
     controllers: Sequence[Controller],
 ) -> list[Operator]:
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as err:
         raise PDDLError(f"{path}: cannot read: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        line = err.object[: err.start].count(b"\n") + 1
+        raise PDDLError(
+            f"{path}:{line}: not UTF-8 text (byte 0x{err.object[err.start]:02x}, {err.reason})"
+        ) from None
     return read_domain(
         text, types=types, predicates=predicates, controllers=controllers, source=str(path)
     )
