@@ -72,13 +72,19 @@ class Parts:
     explorer: Explorer
     task_planner: TaskPlanner
     bilevel: BilevelConfig
+    #: the folders of the drop-in plugins among them, absolute (RUN/plugins.json)
+    plugin_folders: list[str]
 
+
+#: where a run records the folders its drop-in plugins came from, for --resume and plan --run
+PLUGINS_FILE = "plugins.json"
 
 ProgressHook = Callable[[dict[str, Any]], None]
 
 
 def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     """Assemble a run's parts; every plugin is loaded here, before any work starts."""
+    _load_recorded_plugins(config, registry, run_dir)
     domain_options = (
         {"transition_noise": config.transition_noise, "noise_seed": config.seed}
         if config.transition_noise > 0
@@ -137,7 +143,42 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         explorers[config.explorer_name](),
         task_planner,
         bilevel,
+        sorted(
+            {
+                str(Path(source.removeprefix("file ")).resolve().parent)
+                for group, name in _plugins_named(config)
+                if (source := registry.sources.get(group, {}).get(name, "")).startswith("file ")
+            }
+        ),
     )
+
+
+def _plugins_named(config: LearnConfig) -> list[tuple[str, str]]:
+    """(group, name) of each plugin a run's config names."""
+    return [("domains", config.domain), ("planners", config.planner),
+            ("classifiers", config.classifier)]  # fmt: skip
+
+
+def _load_recorded_plugins(config: LearnConfig, registry: Registry, run_dir: Path) -> None:
+    """Load the plugin folders ``RUN/plugins.json`` records, when a plugin the config
+    names is not found in the folders given now (which win: they may hold a fixed one)."""
+    path = run_dir / PLUGINS_FILE
+    if not path.exists() or all(registry.has(g, n) for g, n in _plugins_named(config)):
+        return
+    try:
+        folders = json.loads(path.read_bytes().decode("utf-8"))["folders"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise RunError(f"{path}: not a record of plugin folders: {err}") from None
+    if not isinstance(folders, list) or not all(isinstance(f, str) for f in folders):
+        raise RunError(f"{path}: 'folders' must be a list of folder paths")
+    for folder in map(Path, folders):
+        if not folder.is_dir():
+            raise RunError(
+                f"{path}: plugin folder {folder}, where this run's plugins came from, is gone; "
+                "restore it, or name the folder that holds them now with --plugins"
+            )
+        if folder not in registry.folders:
+            registry.load_dir(folder)
 
 
 class Run:
@@ -176,6 +217,8 @@ class Run:
         remove_temporaries(self.dir)  # left by an attempt killed before its first checkpoint
         (self.dir / "metrics.jsonl").unlink(missing_ok=True)  # and so may a metrics line
         atomic_write_json(self.dir / "config.json", self.config.to_json())
+        if self.parts.plugin_folders:
+            atomic_write_json(self.dir / PLUGINS_FILE, {"folders": self.parts.plugin_folders})
         learner = self.parts.learner
         domain = self.parts.domain
         learner.transitions.extend(demonstrations(domain, self.config.demos, self.config.seed))

@@ -160,6 +160,8 @@ class Registry:
     #: source ("file PATH", "entry point REF") -> what is wrong with it, a phrase that
     #: follows "plugin SOURCE": "failed to import: ZeroDivisionError: division by zero"
     broken: dict[str, str] = field(default_factory=dict)
+    #: the drop-in folders loaded, absolute
+    folders: list[Path] = field(default_factory=list)
 
     @classmethod
     def discover(cls, plugin_dirs: Iterable[str | Path] = (), use_env: bool = True) -> Registry:
@@ -195,6 +197,7 @@ class Registry:
         """Import every ``.py`` file in ``directory`` and register what it marks."""
         if not directory.is_dir():
             raise PluginError(f"plugin folder {directory} does not exist or is not a folder")
+        self.folders.append(directory.resolve())
         for path in sorted(directory.glob("*.py")):
             mod_name = f"apl_dropin_{path.stem}"
             try:
@@ -210,6 +213,12 @@ class Registry:
 
     def names(self, group: str) -> list[str]:
         return sorted(self.entries.get(group, {}))
+
+    def has(self, group: str, name: str) -> bool:
+        """Whether ``name`` is registered in ``group`` or is a prefixed name it builds."""
+        prefix, sep, _ = name.partition(":")
+        prefixed = bool(sep) and prefix in PREFIXES.get(group, {})
+        return prefixed or name in self.entries.get(group, {})
 
     def load(self, group: str, name: str) -> Any:
         """The class or factory registered as ``name``; a clear PluginError otherwise."""

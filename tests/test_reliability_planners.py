@@ -109,6 +109,33 @@ def test_apl_plan_counts_each_task_as_a_planning_failure_with_the_reason(
     _assert_no_planner_left(records)
 
 
+#: a planner named by a relative path, as the program or as an argument of one
+RELATIVE = {
+    "program": "./crash.sh {domain} {problem} {plan}",
+    "argument": "{python} ./planner.py crash ./records {domain} {problem} {plan}",
+}
+
+
+@pytest.mark.parametrize("template", list(RELATIVE.values()), ids=list(RELATIVE))
+def test_a_relative_planner_path_is_taken_from_the_current_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, template: str
+) -> None:
+    """Not from the temporary folder the planner runs in (where ./crash.sh is no file)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "crash.sh").write_text("#!/bin/sh\necho bad things happened >&2\nexit 3\n")
+    (tmp_path / "crash.sh").chmod(0o755)
+    (tmp_path / "planner.py").write_text(PLANNER)
+    (tmp_path / "records").mkdir()
+    command = template.replace("{python}", shlex.quote(sys.executable))
+    result = apl_here(
+        "plan", "--oracle", "--tasks", "1", "--timeout", "5", "--out", tmp_path / "out",
+        "--planner", "command", "--planner-command", command,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    (outcome,) = json.loads((tmp_path / "out" / "results.json").read_text())["outcomes"]
+    assert all(part in outcome["reason"] for part in REASONS["crash"]), outcome["reason"]
+
+
 def test_a_learning_run_goes_on_through_every_kind_of_planner_fault(tmp_path: Path) -> None:
     command, records = _command(tmp_path, "cycle")
     result = apl_here(

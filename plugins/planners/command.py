@@ -95,13 +95,25 @@ def _exit(code: int) -> str:
         return f"was killed by signal {-code}"
 
 
+def _from_here(argv: list[str]) -> list[str]:
+    """``argv`` with its relative paths made absolute against the current directory, since
+    the planner runs in a temporary folder: the program when it names a path (has a
+    ``/``; a bare name is looked up on PATH), and each argument spelled ``./...`` or ``../...``.
+    """
+    here = Path.cwd()
+    first = [str(here / argv[0]) if "/" in argv[0] and not os.path.isabs(argv[0]) else argv[0]]
+    return first + [str(here / a) if a.startswith(("./", "../")) else a for a in argv[1:]]
+
+
 class CommandPlanner:
     """A planner binary run as ``command``, e.g. ``"fd --plan-file {plan} {domain} {problem}"``.
 
     ``{domain}``, ``{problem}`` and ``{plan}`` are required; ``{max_plans}`` is optional,
     for planners that take k on the command line. Plans are read from the file ``{plan}``
     and from ``{plan}.1``, ``{plan}.2``, ... if the tool writes those; set ``multi_plan``
-    when it does. ``memory_mb`` caps the address space of the planner process.
+    when it does. ``memory_mb`` caps the address space of the planner process. A relative
+    path to the planner (``./crash.sh``) is taken from the current directory, where the
+    command was given, though the planner runs in a temporary folder.
     """
 
     name = "command"
@@ -119,7 +131,7 @@ class CommandPlanner:
         self.command = command
         self.memory_mb = memory_mb
         self.multi_plan = multi_plan
-        self._argv = argv
+        self._argv = _from_here(argv)
 
     def _argv_for(self, values: dict[str, str]) -> list[str]:
         argv = []
