@@ -7,12 +7,16 @@ their fits are deterministic given the data and the seed, so the resumed run reb
 exactly the classifiers it had. Samplers are, since a warm-started sampler depends on the
 fits before it (:class:`~apl.learning.sampler_learning.SamplerMemory`); with them the
 resumed run's retraining reuses exactly the samplers it had. It is written atomically
-after every episode.
+after every episode, with the sha256 of its own content (so a flipped byte or a lost key
+is refused, not resumed from) and of the run's config (so a config.json changed since is
+refused too); a checkpoint written before these existed is read without them.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,6 +57,17 @@ class Checkpoint:
     dataset: AtomDataset
     transitions: list[Transition]
     samplers: SamplerMemory = field(default_factory=SamplerMemory)
+    #: :func:`config_digest` of the run's config; None in checkpoints older than it
+    config_sha256: str | None = None
+
+
+def config_digest(config: Mapping[str, Any]) -> str:
+    """The sha256 of a run's config (``LearnConfig.to_json()``), in canonical JSON."""
+    return _sha256(json.dumps(config, sort_keys=True, separators=(",", ":")))
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 class _StateTable:
@@ -98,7 +113,9 @@ def dumps(checkpoint: Checkpoint) -> str:
         "labels": labels,
         "transitions": transitions,
         "samplers": checkpoint.samplers.to_json(),
+        "config_sha256": checkpoint.config_sha256,
     }
+    data["sha256"] = _sha256(json.dumps(data, separators=(",", ":")))
     return json.dumps(data, separators=(",", ":"))
 
 
@@ -112,6 +129,12 @@ def load(path: Path, domain: Domain) -> Checkpoint:
         raise CheckpointError(f"{path}: not a valid checkpoint (not JSON: {err})") from None
     if not isinstance(data, dict) or data.get("version") != VERSION:
         raise CheckpointError(f"{path}: not an apl checkpoint of version {VERSION}")
+    claimed = data.pop("sha256", None)  # the content as written hashes to this
+    if claimed is not None and claimed != _sha256(json.dumps(data, separators=(",", ":"))):
+        raise CheckpointError(
+            f"{path}: damaged: its content does not match the sha256 it was written with; "
+            "restore it from a backup, or start the run again"
+        )
     try:
         states = [_state(row, domain) for row in data["states"]]
         dataset = AtomDataset()
@@ -128,11 +151,12 @@ def load(path: Path, domain: Domain) -> Checkpoint:
         rngs = _rngs(data["rngs"])
         controllers = {c.name: c for c in domain.controllers}
         samplers = SamplerMemory.from_json(data.get("samplers", {}), controllers)
+        config_sha256 = data.get("config_sha256")
     except CheckpointError as err:
         raise CheckpointError(f"{path}: {err}") from None
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as err:
         raise CheckpointError(f"{path}: damaged or from another domain: {err}") from None
-    return Checkpoint(progress, rngs, dataset, transitions, samplers)
+    return Checkpoint(progress, rngs, dataset, transitions, samplers, config_sha256)
 
 
 _COUNTERS = ("episode", "transitions", "query_cost", "metrics_lines")

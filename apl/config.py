@@ -177,7 +177,7 @@ class LearnConfig:
                 raise ConfigError(f"{source}: unknown key {key!r}{hint}")
         try:
             return cls(**data)
-        except TypeError as err:
+        except (TypeError, ConfigError) as err:  # a value's error names where it came from
             raise ConfigError(f"{source}: {err}") from None
 
     @classmethod

@@ -50,7 +50,7 @@ from apl.learning.dataset import Transition
 from apl.pddl.reader import read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
-from apl.registry import Registry
+from apl.registry import PluginError, Registry
 from apl.snapshots import save_snapshot
 from apl.structs import GroundAtom, State
 
@@ -247,6 +247,11 @@ class Run:
         if not path.exists():
             raise RunError(f"{self.dir} has no checkpoint.json; start the run without --resume")
         data = ckpt.load(path, self.parts.domain)
+        if data.config_sha256 not in (None, ckpt.config_digest(self.config.to_json())):
+            raise RunError(
+                f"{self.dir / 'config.json'}: not the config {path} was made with (it was "
+                "changed since); restore it, or start a new run with the config you want"
+            )
         self.progress = data.progress
         self._since = time.perf_counter()
         self.rng.bit_generator.state = data.rngs["loop"]
@@ -465,7 +470,12 @@ class Run:
         self._since = time.perf_counter()
         text = ckpt.dumps(
             ckpt.Checkpoint(
-                self.progress, rngs, learner.dataset, learner.transitions, learner.sampler_memory
+                self.progress,
+                rngs,
+                learner.dataset,
+                learner.transitions,
+                learner.sampler_memory,
+                ckpt.config_digest(self.config.to_json()),
             )
         )
         if self._deferred is not None:  # an older checkpoint still waits for its evaluation
@@ -565,6 +575,18 @@ def read_config(run_dir: Path) -> LearnConfig:
     return LearnConfig.from_mapping(data, source=str(path))
 
 
+def build_run(run_dir: Path, registry: Registry) -> tuple[LearnConfig, Parts]:
+    """A run's config, read from its config.json, and its parts; a plugin that config
+    names but that cannot be built is an error naming the file."""
+    config = read_config(run_dir)
+    try:
+        return config, build(config, registry, run_dir)
+    except RunError:  # names its own file
+        raise
+    except (PluginError, ValueError) as err:  # a plugin refusing the options config.json gives
+        raise PluginError(f"{run_dir / 'config.json'}: {err}") from None
+
+
 def learned_planner(
     run_dir: Path,
     registry: Registry,
@@ -579,8 +601,7 @@ def learned_planner(
     come from that PDDL file instead; each keeps the learned sampler of the operator with
     its name, and one with a new name samples uniformly within its controller's bounds.
     """
-    learn_config = read_config(run_dir)
-    parts = build(learn_config, registry, run_dir)
+    learn_config, parts = build_run(run_dir, registry)
     domain = parts.domain
     edited = None
     if domain_file is not None:  # read first: a malformed file is refused before retraining

@@ -51,7 +51,7 @@ def learn(
     plugins: list[Path] = PluginsOption,
 ) -> None:
     """Learn predicates, operators and samplers by exploring and asking the expert."""
-    from apl.loop import Run, build, read_config, run_log  # torch: seconds to import
+    from apl.loop import Run, build, build_run, run_log  # torch: seconds to import
     from apl.runlock import own
 
     given: dict[str, Any] = {
@@ -85,13 +85,13 @@ def learn(
                 f"--resume continues {resume} as its config.json says, so {', '.join(flags)} "
                 "would be ignored; drop them (to change a run, start a new one)"
             )
-        cfg = read_config(resume)
+        cfg, parts = build_run(resume, registry(plugins))
         run_dir = resume
     else:
         base = LearnConfig.from_toml(config).to_json() if config is not None else {}
         cfg = LearnConfig.from_mapping({**base, **given})
         run_dir = out or Path("runs") / f"{cfg.domain}-{cfg.approach}-s{cfg.seed}"
-    parts = build(cfg, registry(plugins), run_dir)  # refuses bad plugins before any write
+        parts = build(cfg, registry(plugins), run_dir)  # refuses bad plugins before any write
     with own(run_dir), run_log(run_dir):
         run = Run(cfg, run_dir, parts)
         if resume is not None and (run_dir / "checkpoint.json").exists():

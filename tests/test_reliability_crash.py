@@ -60,6 +60,7 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
         elif name == "checkpoint.json":  # compared but for the seconds the run worked
             data = json.loads(path.read_text())
             data["progress"].pop("elapsed_s")
+            data.pop("sha256")  # of the content, seconds included
             out[name] = json.dumps(data, sort_keys=True).encode()
         elif name not in ("metrics.jsonl", "log.txt"):  # metrics: compared without times
             out[name] = path.read_bytes()  # the log: timestamps, and a killed run's lines
