@@ -10,12 +10,14 @@ from apl.cli.plan import oracle_planner
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCKS, COVERS, ROBOT_OBJ, TARGETS
 from apl.evaluation import evaluate
-from apl.operators import ground_operators
+from apl.operators import Operator, ground_operators
+from apl.pddl.writer import domain_pddl, problem_pddl
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
+from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
 from apl.planning.planner import PlanResult, PlanStatus
 from apl.registry import Registry
-from apl.structs import State, Task
+from apl.structs import Controller, Object, Predicate, State, Task, Type, Variable
 from apl.testing.planners import validate_plan
 
 REGISTRY = Registry.discover(use_env=False)
@@ -163,6 +165,42 @@ def test_forbidding_removes_exactly_the_forbidden_plans() -> None:
     assert not reaches(extension)  # forbidden plans may not be extended either
     assert reaches(["Pick(rob, b1)", "Place(rob, b1, t1)", "Pick(rob, b0)", "Place(rob, b0, t0)"])
     assert not reaches([])
+
+
+def test_the_planner_is_told_that_parameters_bind_distinct_objects() -> None:
+    """A learned operator may leave a parameter free (early in a Blocks run, a Pick that
+    adds Clear of any block). PDDL lets that parameter take the object another one has,
+    which apl's grounding never does; told apl's rule, pyperplan returns only plans that
+    bind distinct objects, and the cheapest of them first."""
+    block = Type("block", ("x",))
+    p, q = Predicate("P", (block,)), Predicate("Q", (block,))
+    a, b = Variable("?a", block), Variable("?b", block)
+    touch = Operator(
+        "Touch",
+        (a, b),
+        frozenset({p.lifted(a)}),
+        frozenset({q.lifted(b)}),
+        frozenset({p.lifted(a)}),
+        Controller("Touch", (block,), (), ()),
+        (a,),
+    )
+    objects = [Object(f"b{i}", block) for i in range(3)]
+    init, goal = frozenset({p(objects[0]), p(objects[1])}), frozenset({q(objects[0])})
+
+    def plans(compiled: bool) -> list[list[list[str]]]:
+        rule = distinct_parameters([touch] if compiled else [])
+        ops = rule.operators if compiled else (touch,)
+        domain = domain_pddl("d", [block], [p, q, *rule.predicates], ops)
+        problem = problem_pddl("d", "t", objects, init | rule.init(objects), goal)
+        result = REGISTRY.create("planners", "pyperplan").solve(
+            domain, problem, max_plans=8, timeout=60.0
+        )
+        return [[step.strip("()").split()[1:] for step in plan] for plan in result.plans]
+
+    assert [["b0", "b0"]] in plans(compiled=False)  # what PDDL alone allows
+    # Touch(b0, b0) was the cheapest; with it gone, the one plan left (pyperplan drops
+    # the Touches of other blocks as irrelevant to the goal)
+    assert plans(compiled=True) == [[["b1", "b0"]]]
 
 
 def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock() -> None:

@@ -32,6 +32,7 @@ from apl.abstraction import Interpretation, abstract, goal_holds
 from apl.config import MAX_SAMPLES
 from apl.operators import GroundOperator, Operator, operators_by_name
 from apl.pddl.writer import domain_pddl, pddl_name, problem_pddl
+from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
 from apl.planning.planner import PlanResult, PlanStatus, TaskPlanner
 from apl.structs import Action, GroundAtom, Object, Predicate, State, Task, Type
@@ -104,6 +105,12 @@ class BilevelPlanner:
         self.config = config
         operators_by_name(self.operators)  # refuses two operators with one name
         self.domain_text = domain_pddl(domain_name, self.types, self.predicates, self.operators)
+        #: what the task planner is given: the operators with apl's grounding rule
+        self._distinct = distinct_parameters(self.operators)
+        self._planning_predicates = (*self.predicates, *self._distinct.predicates)
+        self._planning_domain = domain_pddl(
+            domain_name, self.types, self._planning_predicates, self._distinct.operators
+        )
 
     def abstract(self, state: State) -> frozenset[GroundAtom]:
         return abstract(state, self.predicates, self.interpretation)
@@ -140,7 +147,7 @@ class BilevelPlanner:
                 reasons.append(str(err))
                 break  # the planner is misbehaving: its other plans are not worth trusting
             if any(len(set(op.objects)) < len(op.objects) for op in sketch):
-                # PDDL may bind one object to two parameters; apl's operators never do
+                # the planner was told not to (apl.planning.distinct); one that ignores it
                 tried.append(sketch)
                 reasons.append("sketch binds one object to two parameters of an operator")
                 continue
@@ -191,15 +198,18 @@ class BilevelPlanner:
             if remaining <= 0:
                 yield PlanResult(PlanStatus.TIMEOUT, message="no time left for another sketch")
                 return
+            init = init_atoms | self._distinct.init(task.objects)
             if call == 0:
-                domain = self.domain_text
-                problem = problem_pddl(self.domain_name, name, task.objects, init_atoms, task.goal)
+                domain = self._planning_domain
+                problem = problem_pddl(self.domain_name, name, task.objects, init, task.goal)
             else:
-                compiled = forbid_plans(self.operators, task.objects, init_atoms, task.goal, tried)
+                compiled = forbid_plans(
+                    self._distinct.operators, task.objects, init, task.goal, tried
+                )
                 domain = domain_pddl(
                     self.domain_name,
                     self.types,
-                    [*self.predicates, *compiled.predicates],
+                    [*self._planning_predicates, *compiled.predicates],
                     compiled.operators,
                 )
                 problem = problem_pddl(
