@@ -22,14 +22,15 @@ from apl.planning.planner import PlanResult, PlanStatus
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.plugins.planners.up_engines import SymkPlanner
 
-#: LM-cut evaluations x ground operators before a task goes to SymK: 1-4 s of pyperplan
-#: here (5-19 µs per operator per evaluation, measured on learned Blocks domains). A
-#: PickPlace1D task needs a few hundred, the reference Blocks tasks up to 114,000 (1,353
-#: evaluations x 84 operators), the tasks of a Blocks run's first retraining up to 149,000
-#: (1 s); tasks that hit the 10-s timeout had done 535,000-550,000. A lower budget (50,000
-#: was tried) sent the first retraining's 1-s tasks to SymK, which takes 3-5 s on a busy
-#: machine: 13.7 s instead of 4.3 s for 12 tasks
-MAX_WORK = 200_000
+#: LM-cut evaluations x ground operators before a task goes to SymK (pyperplan spends
+#: 5-19 µs per operator per evaluation on learned Blocks domains, 20-35 on a busy
+#: machine). With the planner told that parameters bind distinct objects
+#: (apl.planning.distinct), Blocks seed 0's tasks needed at most 53,000 at the first
+#: retraining and 25,000 at 200 transitions, while every task of its 60-transition
+#: checkpoint ran past 200,000 (7-10 s on a busy machine) and left SymK too little time
+#: (docs/performance.md, session 6). The budget was 200,000 before that change, when the
+#: first retraining's tasks needed up to 149,000
+MAX_WORK = 60_000
 
 
 class PortfolioPlanner:
