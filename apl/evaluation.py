@@ -17,8 +17,10 @@ from typing import Any
 import numpy as np
 
 from apl.abstraction import Interpretation, goal_holds
-from apl.planning.bilevel import BilevelPlanner, Simulator
-from apl.structs import Task
+from apl.operators import GroundOperator
+from apl.pddl.writer import pddl_name
+from apl.planning.bilevel import BilevelPlanner, BilevelResult, Simulator
+from apl.structs import Action, Task
 
 
 @dataclass
@@ -31,6 +33,10 @@ class TaskOutcome:
     n_actions: int
     #: whether a wall-clock limit, not the work budget, ended the task's planning
     timed_out: bool = False
+    #: the abstract plan refined, one ``(action arg ...)`` PDDL step each (see plan_steps)
+    plan: list[str] = field(default_factory=list)
+    #: its continuous actions (see action_json); empty when planning failed
+    actions: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass
@@ -51,6 +57,28 @@ class EvaluationSummary:
         return data
 
 
+def plan_steps(sketch: Sequence[GroundOperator]) -> list[str]:
+    """An abstract plan as PDDL steps, ``(pick robot b0)``, spelled as the domain file is."""
+    return [
+        "(" + " ".join([pddl_name(op.name), *(pddl_name(o.name) for o in op.objects)]) + ")"
+        for op in sketch
+    ]
+
+
+def action_json(action: Action) -> dict[str, Any]:
+    """A continuous action as JSON: its controller's name, object names and parameters."""
+    return {
+        "controller": action.controller.name,
+        "objects": [o.name for o in action.objects],
+        "params": [float(x) for x in action.params],
+    }
+
+
+def plan_task(planner: BilevelPlanner, task: Task, index: int, seed: int) -> BilevelResult:
+    """Plan for the evaluation task ``index`` exactly as :func:`evaluate` does."""
+    return planner.plan(task, np.random.default_rng([seed, index]), name=f"task{index:03d}")
+
+
 def evaluate(
     planner: BilevelPlanner,
     tasks: Sequence[Task],
@@ -64,8 +92,7 @@ def evaluate(
     """Solve each task with ``planner`` and judge the executed plan with the expert."""
     outcomes: list[TaskOutcome] = []
     for i, task in enumerate(tasks):
-        rng = np.random.default_rng([seed, i])
-        result = planner.plan(task, rng, name=f"task{i:03d}")
+        result = plan_task(planner, task, i, seed)
         seconds = result.metrics.get("total_s", 0.0)
         timed_out = bool(result.metrics.get("timed_out", 0.0))
         if not result.solved:
@@ -77,7 +104,15 @@ def evaluate(
             ok = goal_holds(state, task.goal, expert)
             reason = "" if ok else "plan executed but the expert says the goal does not hold"
             outcome = TaskOutcome(
-                i, ok, "" if ok else "execution", reason, seconds, len(result.actions), timed_out
+                i,
+                ok,
+                "" if ok else "execution",
+                reason,
+                seconds,
+                len(result.actions),
+                timed_out,
+                plan_steps(result.sketch),
+                [action_json(a) for a in result.actions],
             )
         outcomes.append(outcome)
         if on_task is not None:

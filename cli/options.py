@@ -1,0 +1,85 @@
+"""Options whose choices ``--help`` lists and the shell completes, and LearnConfig's defaults.
+
+An option that names a plugin (``--domain``, ``--classifier``, ``--planner``) lists the
+built-in and installed names in its help and completes those and the drop-in plugins of
+``--plugins`` folders and ``APL_PLUGIN_PATH``; it stays a free string, so a drop-in name
+is accepted and an unknown one is refused by the registry with its choices. An option
+with a fixed set of names (``--approach``, ``--explorer``, ``--query-policy``,
+``--expert``) lists and completes the names in apl.config, which refuses the others.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import fields
+from typing import Any
+
+import typer
+from click.core import ParameterSource
+
+from apl.config import LearnConfig
+from apl.registry import PREFIXES, PluginError, Registry
+
+Completer = Callable[[typer.Context, str], list[str]]
+
+
+@functools.cache
+def _installed() -> Registry:
+    """The built-in and installed plugins (drop-in folders are a command's ``--plugins``)."""
+    return Registry.discover(use_env=False)
+
+
+def plugin_names(group: str) -> list[str]:
+    """``group``'s built-in and installed plugin names, then its prefixed forms (``up:NAME``)."""
+    return _installed().names(group) + [f"{p}:NAME" for p in PREFIXES.get(group, {})]
+
+
+def _complete_plugins(group: str) -> Completer:
+    def complete(ctx: typer.Context, incomplete: str) -> list[str]:
+        try:
+            reg = Registry.discover(ctx.params.get("plugins") or [])
+        except PluginError:  # a --plugins folder that is not there: complete the others
+            reg = _installed()
+        names = reg.names(group) + [f"{p}:" for p in PREFIXES.get(group, {})]
+        return [n for n in names if n.startswith(incomplete)]
+
+    return complete
+
+
+def _complete_fixed(names: Sequence[str]) -> Completer:
+    def complete(ctx: typer.Context, incomplete: str) -> list[str]:
+        return [n for n in names if n.startswith(incomplete)]
+
+    return complete
+
+
+def plugin_choice(group: str, what: str) -> dict[str, Any]:
+    """``help`` and ``autocompletion`` for an option that names a plugin of ``group``."""
+    names = ", ".join(plugin_names(group))
+    return {
+        "help": f"{what}: {names}, or a drop-in plugin's name (see `apl plugins`).",
+        "autocompletion": _complete_plugins(group),
+    }
+
+
+def fixed_choice(names: Sequence[str], what: str) -> dict[str, Any]:
+    """``help`` and ``autocompletion`` for an option that takes one of ``names``."""
+    return {"help": f"{what}: {', '.join(names)}.", "autocompletion": _complete_fixed(names)}
+
+
+def learn_option(key: str, *flags: str, **kwargs: Any) -> Any:
+    """An option for LearnConfig's ``key`` whose default is LearnConfig's (read it back with
+    :func:`from_command_line`, so that a ``--config`` file's value holds where not given)."""
+    (spec,) = [f for f in fields(LearnConfig) if f.name == key]
+    return typer.Option(spec.default, *flags, **kwargs)
+
+
+def from_command_line(ctx: typer.Context, keys: Mapping[str, str]) -> dict[str, Any]:
+    """``{config key: value}`` for each parameter of ``keys`` (parameter name -> LearnConfig
+    key) that the command line gave, not those left at their defaults."""
+    return {
+        key: ctx.params[param]
+        for param, key in keys.items()
+        if ctx.get_parameter_source(param) is not ParameterSource.DEFAULT
+    }
