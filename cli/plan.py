@@ -9,14 +9,16 @@ import typer
 
 from apl.config import MAX_SAMPLES
 from apl.domain import Domain
-from apl.evaluation import TaskOutcome, evaluate
+from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
 from apl.io import atomic_write_json, atomic_write_text
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
+from apl.structs import Task
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
+from .options import plugin_choice
 
 
 def make_domain(reg: Registry, name: str) -> Domain:
@@ -54,13 +56,13 @@ def oracle_planner(domain: Domain, planner: TaskPlanner, config: BilevelConfig) 
 
 @app.command()
 def plan(
-    domain: str = typer.Option("pickplace1d", help="Domain to plan in."),
+    domain: str = typer.Option("pickplace1d", **plugin_choice("domains", "Domain to plan in")),
     oracle: bool = typer.Option(False, "--oracle", help="Plan with the reference abstractions."),
     run: Path = typer.Option(None, "--run", help="Plan with the models of this learning run."),
     domain_file: Path = typer.Option(
         None, help="With --run: plan with this (edited) PDDL domain instead of the learned one."
     ),
-    planner: str = typer.Option("portfolio", help="Task planner plugin (see `apl plugins`)."),
+    planner: str = typer.Option("portfolio", **plugin_choice("planners", "Task planner")),
     planner_command: str = typer.Option(
         None, help="Command template for --planner command: TOOL {domain} {problem} {plan}."
     ),
@@ -75,8 +77,14 @@ def plan(
     max_samples: int = typer.Option(
         MAX_SAMPLES, min=1, help="Refinement samples per task: the work budget that decides it."
     ),
-    out: Path = typer.Option(None, help="Folder for domain.pddl, problems and results.json."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    out: Path = typer.Option(
+        None,
+        help="Folder for domain.pddl, problems/taskNNN.pddl, each plan found "
+        "(plans/taskNNN.plan, its continuous actions in actions/taskNNN.json) and results.json.",
+    ),
+    as_json: bool = typer.Option(
+        False, "--json", help="Print one JSON object, with each task's outcome and plan."
+    ),
     plugins: list[Path] = PluginsOption,
 ) -> None:
     """Solve the evaluation tasks of a domain with bilevel planning."""
@@ -111,17 +119,11 @@ def plan(
             on_task=tick,
         )
     if out is not None:
-        atomic_write_text(out / "domain.pddl", bilevel.domain_text)
-        for i, task in enumerate(test_tasks):
-            atomic_write_text(
-                out / "problems" / f"task{i:03d}.pddl", bilevel.problem_text(task, f"task{i:03d}")
-            )
-        atomic_write_json(
-            out / "results.json",
-            {"domain": domain, "planner": planner, **summary.to_json(with_outcomes=True)},
-        )
+        write_plans(out, bilevel, test_tasks, summary)
     dom.close()
-    report = {"domain": domain, "planner": planner, **summary.to_json()}
+    report = {"domain": domain, "planner": planner, **summary.to_json(with_outcomes=True)}
+    if out is not None:
+        atomic_write_json(out / "results.json", report)
     if as_json:
         typer.echo(json.dumps(report))
         return
@@ -134,15 +136,47 @@ def plan(
             typer.echo(f"  task {outcome.index}: {outcome.failure} failure: {outcome.reason}")
 
 
+def write_plans(
+    out: Path, bilevel: BilevelPlanner, tasks: list[Task], summary: EvaluationSummary
+) -> None:
+    """The PDDL a planner reads and each plan found: domain.pddl, problems/taskNNN.pddl,
+    and for each task with a refined plan (solved or not), plans/taskNNN.plan (one
+    ``(action arg ...)`` step a line, as plan validators read it) and actions/taskNNN.json.
+
+    The domain and problems are apl's, without the distinct-object preconditions the
+    planner is also given (apl.planning.distinct); the plans are valid in both.
+    """
+    atomic_write_text(out / "domain.pddl", bilevel.domain_text)
+    for task, outcome in zip(tasks, summary.outcomes, strict=True):
+        name = f"task{outcome.index:03d}"
+        atomic_write_text(out / "problems" / f"{name}.pddl", bilevel.problem_text(task, name))
+        if outcome.failure != "planning":
+            atomic_write_text(
+                out / "plans" / f"{name}.plan", "".join(f"{step}\n" for step in outcome.plan)
+            )
+            atomic_write_json(out / "actions" / f"{name}.json", outcome.actions)
+
+
 @app.command()
 def pddl(
-    domain: str = typer.Option("pickplace1d", help="Domain whose operators to print."),
+    domain: str = typer.Option(
+        "pickplace1d", **plugin_choice("domains", "With --oracle: the domain to print")
+    ),
     oracle: bool = typer.Option(False, "--oracle", help="Print the reference operators."),
+    run: Path = typer.Option(
+        None, "--run", help="Print this learning run's learned operators (RUN/learned/domain.pddl)."
+    ),
     plugins: list[Path] = PluginsOption,
 ) -> None:
-    """Print a domain's operators as a PDDL domain file."""
-    if not oracle:
-        fail("give --oracle to print the reference operators")
+    """Print a domain's reference operators, or a run's learned ones, as a PDDL domain file."""
+    if oracle == (run is not None):
+        fail("give exactly one of --oracle (reference operators) or --run RUN (learned ones)")
+    if run is not None:
+        learned = run / "learned" / "domain.pddl"
+        if not learned.is_file():
+            fail(f"{learned} is missing: {run} is not a learning run that has trained yet")
+        typer.echo(learned.read_text(encoding="utf-8"), nl=False)
+        return
     reg = registry(plugins)
     dom = make_domain(reg, domain)
     from apl.pddl.writer import domain_pddl
