@@ -32,7 +32,9 @@ def _interrupted() -> None:
 def main() -> None:
     """Run the app; usage errors and library errors become one line and exit code 2."""
     try:
-        code = app(standalone_mode=False)  # returns the code of a typer.Exit raised inside
+        # prog_name: usage lines and the completion variable (_APL_COMPLETE) say "apl" however
+        # it was started (the console script, python -m apl.cli.main, a test)
+        code = app(prog_name="apl", standalone_mode=False)  # the code of a typer.Exit inside
         if code == _INTERRUPTED:  # typer turns Ctrl-C into this code, not an exception
             _interrupted()
         sys.exit(code if isinstance(code, int) else 0)

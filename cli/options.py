@@ -16,7 +16,6 @@ from dataclasses import fields
 from typing import Any
 
 import typer
-from click.core import ParameterSource
 
 from apl.config import LearnConfig
 from apl.registry import PREFIXES, PluginError, Registry
@@ -78,8 +77,10 @@ def learn_option(key: str, *flags: str, **kwargs: Any) -> Any:
 def from_command_line(ctx: typer.Context, keys: Mapping[str, str]) -> dict[str, Any]:
     """``{config key: value}`` for each parameter of ``keys`` (parameter name -> LearnConfig
     key) that the command line gave, not those left at their defaults."""
+    sources = {param: ctx.get_parameter_source(param) for param in keys}
+    # by name: typer's vendored click has its own ParameterSource, which is not click's
     return {
         key: ctx.params[param]
         for param, key in keys.items()
-        if ctx.get_parameter_source(param) is not ParameterSource.DEFAULT
+        if getattr(sources[param], "name", "DEFAULT") != "DEFAULT"
     }

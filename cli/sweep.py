@@ -13,20 +13,30 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from apl.config import PAPER_APPROACHES, LearnConfig
+from apl.config import APPROACHES, PAPER_APPROACHES, LearnConfig
 
 from .app import app
 from .common import PluginsOption, registry
+from .options import from_command_line, learn_option, plugin_choice, plugin_names
 
 if TYPE_CHECKING:
     from apl.sweep import Cell, Status
 
 
+#: sweep's parameters that set LearnConfig keys, each named as its key
+_KEYS = ("transitions", "eval_every", "eval_tasks", "max_episodes", "classifier", "planner",
+         "planner_command", "label_noise", "transition_noise")  # fmt: skip
+
+
 @app.command()
 def sweep(
-    domains: str = typer.Option("pickplace1d", help="Comma-separated domains."),
+    ctx: typer.Context,
+    domains: str = typer.Option(
+        "pickplace1d", help=f"Comma-separated domains: {', '.join(plugin_names('domains'))}."
+    ),
     approaches: str = typer.Option(
-        ",".join(PAPER_APPROACHES), help="Comma-separated approaches (the paper's seven)."
+        ",".join(PAPER_APPROACHES),
+        help=f"Comma-separated approaches (the paper's seven): {', '.join(APPROACHES)}.",
     ),
     seeds: str = typer.Option("0-9", help="Seeds: 0-9, 3 or 0,2,5-7."),
     out: Path = typer.Option(Path("runs/sweep"), help="Folder of the runs and sweep.json."),
@@ -36,23 +46,33 @@ def sweep(
     ),
     scheduler: str = typer.Option(
         None,
-        help="A running Dask scheduler, tcp://HOST:PORT (default: a local cluster).",
+        show_default="a local cluster",
+        help="A running Dask scheduler, tcp://HOST:PORT.",
     ),
     workers: int = typer.Option(
-        None, min=1, help="Worker processes of the local cluster (default: the usable cores)."
+        None,
+        min=1,
+        show_default="the usable cores",
+        help="Worker processes of the local cluster.",
     ),
-    transitions: int = typer.Option(None, help="Exploration budget, transitions (default: 1000)."),
-    eval_every: int = typer.Option(None, help="Evaluate every this many episodes (default: 1)."),
-    eval_tasks: int = typer.Option(None, "--tasks", help="Evaluation tasks (default: 50)."),
-    max_episodes: int = typer.Option(None, help="Cap on episodes (default: budget / horizon)."),
-    classifier: str = typer.Option(None, help="Predicate classifier plugin (default: ensemble)."),
-    planner: str = typer.Option(None, help="Task planner plugin (default: portfolio)."),
-    planner_command: str = typer.Option(None, help="Template for --planner command."),
-    label_noise: float = typer.Option(
-        None, help="Flip each expert answer with this probability (default: 0)."
+    transitions: int = learn_option("transitions", help="Exploration budget, transitions."),
+    eval_every: int = learn_option("eval_every", help="Evaluate every this many episodes."),
+    eval_tasks: int = learn_option("eval_tasks", "--tasks", help="Evaluation tasks."),
+    max_episodes: int | None = learn_option(
+        "max_episodes", show_default="budget / horizon", help="Cap on episodes."
     ),
-    transition_noise: float = typer.Option(
-        None, help="Std of placed-block noise, PickPlace1D (default: 0)."
+    classifier: str = learn_option(
+        "classifier", **plugin_choice("classifiers", "Predicate classifier")
+    ),
+    planner: str = learn_option("planner", **plugin_choice("planners", "Task planner")),
+    planner_command: str | None = learn_option(
+        "planner_command", help="Template for --planner command."
+    ),
+    label_noise: float = learn_option(
+        "label_noise", help="Flip each expert answer with this probability."
+    ),
+    transition_noise: float = learn_option(
+        "transition_noise", help="Std of placed-block noise, PickPlace1D."
     ),
     config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
     plugins: list[Path] = PluginsOption,
@@ -75,21 +95,7 @@ def sweep(
         write_summary,
     )
 
-    given = {
-        k: v
-        for k, v in {
-            "transitions": transitions,
-            "eval_every": eval_every,
-            "eval_tasks": eval_tasks,
-            "max_episodes": max_episodes,
-            "classifier": classifier,
-            "planner": planner,
-            "planner_command": planner_command,
-            "label_noise": label_noise,
-            "transition_noise": transition_noise,
-        }.items()
-        if v is not None
-    }
+    given = from_command_line(ctx, {k: k for k in _KEYS})
     base: dict[str, Any] = LearnConfig.from_toml(config).to_json() if config is not None else {}
     cells = expand(
         parse_list("domain", domains),
