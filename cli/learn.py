@@ -8,44 +8,71 @@ from typing import Any
 
 import typer
 
-from apl.config import LearnConfig
+from apl.config import APPROACHES, EXPERTS, EXPLORERS, QUERY_POLICIES, LearnConfig
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
+from .options import fixed_choice, from_command_line, learn_option, plugin_choice
+
+#: learn's parameters that set LearnConfig keys, and the keys
+_KEYS = {
+    **{k: k for k in ("domain", "approach", "explorer", "query_policy", "classifier", "planner",
+                      "planner_command", "seed", "transitions", "eval_every", "eval_tasks",
+                      "timeout", "n_abstract", "n_samples", "max_samples", "max_episodes",
+                      "label_noise", "transition_noise", "expert")},
+    "planner_memory": "planner_memory_mb",
+}  # fmt: skip
 
 
 @app.command()
 def learn(
-    domain: str = typer.Option(None, help="Domain to learn in (default: pickplace1d)."),
-    approach: str = typer.Option(
-        None,
-        help="main, glib, random-actions, no-actions, ask-all, ask-none, ask-randomly, "
-        "no-explore (default: main).",
+    ctx: typer.Context,
+    domain: str = learn_option("domain", **plugin_choice("domains", "Domain to learn in")),
+    approach: str = learn_option("approach", **fixed_choice(tuple(APPROACHES), "Approach")),
+    explorer: str | None = learn_option(
+        "explorer", show_default="the approach's", **fixed_choice(EXPLORERS, "Explorer")
     ),
-    explorer: str = typer.Option(None, help="Override the approach's explorer."),
-    query_policy: str = typer.Option(None, help="Override the approach's query policy."),
-    classifier: str = typer.Option(None, help="Predicate classifier plugin (default: ensemble)."),
-    planner: str = typer.Option(None, help="Task planner plugin (default: portfolio)."),
-    planner_command: str = typer.Option(None, help="Template for --planner command."),
-    planner_memory: int = typer.Option(
-        None, "--planner-memory", help="Memory cap in MiB of --planner command's process."
+    query_policy: str | None = learn_option(
+        "query_policy",
+        show_default="the approach's",
+        **fixed_choice(QUERY_POLICIES, "Query policy"),
     ),
-    seed: int = typer.Option(None, help="Seed of everything random (default: 0)."),
-    transitions: int = typer.Option(
-        None, help="Exploration budget in transitions (default: 1000)."
+    classifier: str = learn_option(
+        "classifier", **plugin_choice("classifiers", "Predicate classifier")
     ),
-    eval_every: int = typer.Option(None, help="Evaluate every this many episodes (default: 1)."),
-    eval_tasks: int = typer.Option(None, "--tasks", help="Evaluation tasks (default: 50)."),
-    max_episodes: int = typer.Option(None, help="Cap on episodes (default: budget / horizon)."),
-    label_noise: float = typer.Option(
-        None, help="Flip each expert answer with this probability (default: 0)."
+    planner: str = learn_option("planner", **plugin_choice("planners", "Task planner")),
+    planner_command: str | None = learn_option(
+        "planner_command", help="Template for --planner command."
     ),
-    transition_noise: float = typer.Option(
-        None, help="Std of placed-block noise, PickPlace1D (default: 0)."
+    planner_memory: int | None = learn_option(
+        "planner_memory_mb",
+        "--planner-memory",
+        help="Memory cap in MiB of --planner command's process.",
     ),
-    expert: str = typer.Option(None, help="oracle or human (default: oracle)."),
+    seed: int = learn_option("seed", help="Seed of everything random."),
+    transitions: int = learn_option("transitions", help="Exploration budget in transitions."),
+    eval_every: int = learn_option("eval_every", help="Evaluate every this many episodes."),
+    eval_tasks: int = learn_option("eval_tasks", "--tasks", help="Evaluation tasks."),
+    timeout: float = learn_option("timeout", help="Planning seconds per evaluation task."),
+    n_abstract: int = learn_option("n_abstract", help="Abstract plans to try per task."),
+    n_samples: int = learn_option("n_samples", help="Sampler tries per plan step."),
+    max_samples: int = learn_option(
+        "max_samples", help="Refinement samples per task: the work budget that decides it."
+    ),
+    max_episodes: int | None = learn_option(
+        "max_episodes", show_default="budget / horizon", help="Cap on episodes."
+    ),
+    label_noise: float = learn_option(
+        "label_noise", help="Flip each expert answer with this probability."
+    ),
+    transition_noise: float = learn_option(
+        "transition_noise", help="Std of placed-block noise, PickPlace1D."
+    ),
+    expert: str = learn_option("expert", **fixed_choice(EXPERTS, "Expert")),
     config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
-    out: Path = typer.Option(None, help="Run directory (default: runs/DOMAIN-APPROACH-sSEED)."),
+    out: Path = typer.Option(
+        None, show_default="runs/DOMAIN-APPROACH-sSEED", help="Run directory."
+    ),
     resume: Path = typer.Option(None, help="Continue the stopped run in this directory."),
     as_json: bool = typer.Option(False, "--json", help="Print the final summary as JSON."),
     plugins: list[Path] = PluginsOption,
@@ -53,28 +80,7 @@ def learn(
     """Learn predicates, operators and samplers by exploring and asking the expert."""
     from apl.api import open_run  # torch: seconds to import
 
-    given: dict[str, Any] = {
-        k: v
-        for k, v in {
-            "domain": domain,
-            "approach": approach,
-            "explorer": explorer,
-            "query_policy": query_policy,
-            "classifier": classifier,
-            "planner": planner,
-            "planner_command": planner_command,
-            "planner_memory_mb": planner_memory,
-            "seed": seed,
-            "transitions": transitions,
-            "eval_every": eval_every,
-            "eval_tasks": eval_tasks,
-            "max_episodes": max_episodes,
-            "label_noise": label_noise,
-            "transition_noise": transition_noise,
-            "expert": expert,
-        }.items()
-        if v is not None
-    }
+    given = from_command_line(ctx, _KEYS)
     if resume is not None:
         spelled = {"eval_tasks": "--tasks", "planner_memory_mb": "--planner-memory"}
         flags = [spelled.get(k, f"--{k.replace('_', '-')}") for k in given]
