@@ -51,5 +51,7 @@ def main() -> None:
         _error(err)
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # python -m apl.cli.main: as the console script does
+    from .entry import run
+
+    run()
