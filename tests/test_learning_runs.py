@@ -34,8 +34,9 @@ from apl.abstraction import abstract
 from apl.cli.plan import oracle_planner
 from apl.config import LearnConfig
 from apl.domain import Domain
+from apl.learner import demonstrated_states
 from apl.loop import Run, build, learned_planner
-from apl.operators import ground_operators
+from apl.operators import ground_operators, typed_tuples
 from apl.pddl.writer import pddl_name
 from apl.planning.bilevel import BilevelConfig
 from apl.registry import Registry
@@ -45,6 +46,10 @@ from apl.testing.planners import validate_plan
 REGISTRY = Registry.discover(use_env=False)
 #: tasks of 50 that PickPlace1D ``main`` must solve after 90 transitions (measured: 50)
 MAIN_PP_SOLVED = 45
+#: balanced accuracy of that run's Covers on the states of 30 test tasks' demonstrations
+#: (measured 1.0: every one of those atoms right; demonstrations place blocks well inside
+#: or well away from targets, so this guards a working Covers, not its boundary)
+MAIN_PP_COVERS = 0.95
 
 
 def _learn(tmp_path: Path, **config: Any) -> tuple[Path, list[dict[str, Any]]]:
@@ -131,6 +136,31 @@ def test_main_on_pickplace1d_solves_tasks_asking_less_than_ask_all(tmp_path: Pat
     assert main[-1]["solved"] >= MAIN_PP_SOLVED, main[-1]
     assert main[-1]["query_cost"] < ask_all[-1]["query_cost"], (main[-1], ask_all[-1])
     assert check_solved_plans_on_the_reference_domain(main_dir, "pickplace1d", 10) >= 8
+    accuracy = balanced_accuracy(main_dir, "Covers", n_tasks=30)
+    assert accuracy >= MAIN_PP_COVERS, accuracy
+
+
+def balanced_accuracy(run_dir: Path, predicate: str, n_tasks: int) -> float:
+    """The mean of the true-positive and true-negative rates of the run's learned
+    ``predicate`` against the expert, over every ground atom of it in the states of the
+    demonstrations of ``n_tasks`` test tasks (held out: a run learns from demo-split tasks
+    and its own exploration). Accuracy alone would reward answering false: ``Covers`` is
+    true in under a tenth of such atoms."""
+    domain, planner = learned_planner(
+        run_dir, REGISTRY, REGISTRY.create("planners", "pyperplan"), BilevelConfig()
+    )
+    (pred,) = [p for p in domain.predicates if p.name == predicate]
+    expert = domain.expert_interpretation()
+    hits = {True: 0, False: 0}
+    totals = {True: 0, False: 0}
+    for state in demonstrated_states(domain, "test", n_tasks, seed=0):
+        truth = abstract(state, [pred], expert)
+        learned = abstract(state, [pred], planner.interpretation)
+        for atom in (pred(*objs) for objs in typed_tuples(pred.types, state.objects)):
+            label = atom in truth
+            totals[label] += 1
+            hits[label] += (atom in learned) == label
+    return 0.5 * (hits[True] / totals[True] + hits[False] / totals[False])
 
 
 @pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one

@@ -189,6 +189,7 @@ def untouched(finished_run: Path, tmp_path_factory: pytest.TempPathFactory) -> d
 
 
 @pytest.mark.parametrize("name", READ_BACK)
+@pytest.mark.slow  # the 500 mutations: about 100 s of CPU; CI runs the slow tier too
 def test_a_damaged_run_file_resumes_as_untouched_or_is_refused_in_one_line(
     finished_run: Path, untouched: dict[str, Any], tmp_path: Path, name: str
 ) -> None:
@@ -222,6 +223,7 @@ def test_a_damaged_run_file_resumes_as_untouched_or_is_refused_in_one_line(
     print(name, dict(sorted(outcomes.items())))
 
 
+@pytest.mark.slow  # the 500 mutations: about 100 s of CPU; CI runs the slow tier too
 def test_a_damaged_domain_file_reads_or_is_refused_in_one_line(
     finished_run: Path, tmp_path: Path
 ) -> None:
