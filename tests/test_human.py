@@ -29,7 +29,7 @@ def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, 
         os.execv(sys.executable, [sys.executable, "-m", "apl.cli.main", *args])
     asked: list[bytes] = []
     buffer = b""
-    deadline = time.monotonic() + 240
+    deadline = time.monotonic() + 600  # a hang guard: a busy 2-core machine took over 240 s
     status = None
     try:
         while time.monotonic() < deadline:
