@@ -130,12 +130,7 @@ def load(path: Path, domain: Domain) -> Checkpoint:
     if not isinstance(data, dict) or data.get("version") != VERSION:
         raise CheckpointError(f"{path}: not an apl checkpoint of version {VERSION}")
     claimed = data.pop("sha256", None)  # the content as written hashes to this
-    if claimed is not None and claimed != _sha256(json.dumps(data, separators=(",", ":"))):
-        raise CheckpointError(
-            f"{path}: damaged: its content does not match the sha256 it was written with; "
-            "restore it from a backup, or start the run again"
-        )
-    try:
+    try:  # fields first, so that a damaged field is named; then the content's hash
         states = [_state(row, domain) for row in data["states"]]
         dataset = AtomDataset()
         for si, pred, names, label in data["labels"]:
@@ -156,6 +151,11 @@ def load(path: Path, domain: Domain) -> Checkpoint:
         raise CheckpointError(f"{path}: {err}") from None
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as err:
         raise CheckpointError(f"{path}: damaged or from another domain: {err}") from None
+    if claimed is not None and claimed != _sha256(json.dumps(data, separators=(",", ":"))):
+        raise CheckpointError(
+            f"{path}: damaged: its content does not match the sha256 it was written with; "
+            "restore it from a backup, or start the run again"
+        )
     return Checkpoint(progress, rngs, dataset, transitions, samplers, config_sha256)
 
 

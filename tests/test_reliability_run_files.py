@@ -56,9 +56,11 @@ CHECKPOINT_CASES = {
     "generator without a key": (_set("rngs", "loop", value={"state": 1}), "rngs.loop"),
     "missing generator": (_drop("rngs", "loop"), "rngs.loop is missing"),
     "list for rngs": (_set("rngs", value=[1, 2]), "'rngs' must be an object"),
+    # a well-formed counter edited by hand: the checkpoint's own sha256 refuses it (a
+    # metrics.jsonl cut short under an intact checkpoint: the test after this one)
     "more lines counted than written": (
         _set("progress", "metrics_lines", value=999),
-        "lines were lost",
+        "does not match the sha256",
     ),
 }
 
@@ -89,6 +91,18 @@ def test_a_damaged_checkpoint_is_one_line_naming_the_field(
     assert str(path) in error or str(run / "metrics.jsonl") in error, error
     assert expected in error, error
     assert (run / "metrics.jsonl").read_bytes() == before
+
+
+def test_metrics_cut_short_under_an_intact_checkpoint_is_refused(
+    finished_run: Path, tmp_path: Path
+) -> None:
+    run = Path(shutil.copytree(finished_run, tmp_path / "run"))
+    metrics = run / "metrics.jsonl"
+    metrics.write_text("".join(metrics.read_text().splitlines(keepends=True)[:1]))
+    before = metrics.read_bytes()
+    error = one_line_error(apl_here("learn", "--resume", run))
+    assert str(metrics) in error and "were lost" in error, error
+    assert metrics.read_bytes() == before
 
 
 #: a damaged counted line of metrics.jsonl: (line number, what it becomes, what the error says)
