@@ -149,7 +149,7 @@ def load(path: Path, domain: Domain) -> Checkpoint:
         config_sha256 = data.get("config_sha256")
     except CheckpointError as err:
         raise CheckpointError(f"{path}: {err}") from None
-    except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as err:
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError, AttributeError) as err:
         raise CheckpointError(f"{path}: damaged or from another domain: {err}") from None
     if claimed is not None and claimed != _sha256(json.dumps(data, separators=(",", ":"))):
         raise CheckpointError(

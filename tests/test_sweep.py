@@ -29,8 +29,6 @@ import pytest
 from distributed import Client
 
 from apl.config import LearnConfig
-from apl.loop import Run, build
-from apl.registry import Registry
 from apl.sweep import SweepError, expand, parse_list, parse_seeds, run_cell
 
 APL = [sys.executable, "-m", "apl.cli.main"]
@@ -166,12 +164,29 @@ def kill_a_worker_mid_run(procs: Processes, address: str, out: Path, timeout: fl
     pytest.fail("worker w0 never ran a run between checkpoints")
 
 
+#: a run by itself in a fresh interpreter (its config as JSON, then its folder)
+_ALONE = """
+import json, sys
+from pathlib import Path
+from apl.config import LearnConfig
+from apl.loop import Run, build
+from apl.registry import Registry
+config = LearnConfig.from_mapping(json.loads(sys.argv[1]))
+run_dir = Path(sys.argv[2])
+parts = build(config, Registry.discover([]), run_dir)
+run = Run(config, run_dir, parts)
+run.start()
+run.explore()
+parts.domain.close()
+"""
+
+
 def run_alone(config: LearnConfig, run_dir: Path) -> None:
-    parts = build(config, Registry.discover([]), run_dir)
-    run = Run(config, run_dir, parts)
-    run.start()
-    run.explore()
-    parts.domain.close()
+    """The run alone, in a fresh interpreter under PYTHONHASHSEED=0 (tests/conftest.py), as
+    the sweep's workers run: pytest's own process hashes strings with a random seed, which
+    orders pyperplan's ground actions and so its choice among equal plans (apl.cli.entry)."""
+    script = [sys.executable, "-c", _ALONE, json.dumps(config.to_json()), str(run_dir)]
+    subprocess.run(script, check=True)
 
 
 def metrics_without_wall(run_dir: Path) -> list[dict[str, Any]]:
