@@ -3,7 +3,10 @@
 Built by the CLI from options, or read from TOML; every key and value is validated before
 any work starts, and an unknown key is refused with the closest valid one. The seven
 approaches of the paper are names for (explorer, query policy) pairs; ``explorer`` and
-``query_policy`` override the parts.
+``query_policy`` override the parts. Those two, like ``domain``, ``classifier`` and
+``planner``, name plugins: any registered name is taken here, and the registry refuses an
+unknown one, with its choices, when the run is built (``apl.loop.build``), since only
+then is it known which drop-in folders the run has.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from apl.registry import BUILTINS
+
 #: approach -> (explorer, query policy); "no-explore" learns from the initial data only
 APPROACHES: dict[str, tuple[str, str]] = {
     "main": ("lookahead", "entropy"),
@@ -32,7 +37,9 @@ APPROACHES: dict[str, tuple[str, str]] = {
 }
 #: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
-EXPLORERS = ("lookahead", "glib", "random", "none")
+#: the built-in explorers and query policies, which ``--help`` lists; any registered is taken
+EXPLORERS = tuple(BUILTINS["explorers"])
+QUERY_POLICIES = tuple(BUILTINS["query_policies"])
 #: Adam steps per sampler fit (the authors' 1,000; apl/learning/sampler_learning.py says why)
 SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
@@ -41,7 +48,6 @@ SAMPLER_RESTARTS = 8
 SAMPLER_WARM_ITERATIONS = 250
 #: refinement samples per task: the work budget of bilevel planning (apl/planning/bilevel.py)
 MAX_SAMPLES = 2000
-QUERY_POLICIES = ("entropy", "all", "none", "random")
 EXPERTS = ("oracle", "human")
 _FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -109,10 +115,6 @@ class LearnConfig:
                 "'_', '-' and '.', starting with a letter or digit"
             )
         _choice("approach", self.approach, APPROACHES)
-        if self.explorer is not None:
-            _choice("explorer", self.explorer, EXPLORERS)
-        if self.query_policy is not None:
-            _choice("query_policy", self.query_policy, QUERY_POLICIES)
         _choice("expert", self.expert, EXPERTS)
         for name in ("seed", "transitions", "max_episodes", "sampler_warm_iterations"):
             value = getattr(self, name)

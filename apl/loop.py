@@ -40,8 +40,8 @@ from apl.config import LearnConfig
 from apl.domain import Domain, split_rng
 from apl.evaluation import evaluate
 from apl.expert import Expert, OracleExpert, initial_examples
-from apl.explore.explorers import Explorer, Glib, Lookahead, Models, NoActions, RandomActions
-from apl.explore.query import AskAll, AskNone, AskRandomly, EntropyQuery, QueryPolicy
+from apl.explore.explorers import Explorer, ExplorerContext, Models
+from apl.explore.query import QueryContext, QueryPolicy
 from apl.human import HumanExpert
 from apl.io import atomic_write_json, atomic_write_text, remove_temporaries
 from apl.learner import Learner, WorldView, demonstrations, planner_for
@@ -50,7 +50,7 @@ from apl.learning.dataset import Transition
 from apl.pddl.reader import read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
-from apl.registry import PluginError, Registry
+from apl.registry import KINDS, PluginError, Registry
 from apl.snapshots import save_snapshot
 from apl.structs import GroundAtom, State
 
@@ -114,33 +114,17 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     else:
         expert = OracleExpert(domain.expert_interpretation(), config.label_noise, config.seed)
     bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.timeout, config.max_samples)
-    glib_bilevel = BilevelConfig(
-        config.n_abstract, config.n_samples, config.glib_timeout, config.max_samples
-    )
-
-    def glib_planner(models: Models) -> Any:
-        return planner_for(world, models, task_planner, glib_bilevel)
-
-    explorers: dict[str, Callable[[], Explorer]] = {
-        "lookahead": lambda: Lookahead(
-            domain.controllers, domain.simulate, config.max_trajs, config.max_horizon
-        ),
-        "glib": lambda: Glib(domain.controllers, glib_planner, config.glib_goals),
-        "random": lambda: RandomActions(domain.controllers),
-        "none": NoActions,
-    }
-    policies: dict[str, Callable[[], QueryPolicy]] = {
-        "entropy": lambda: EntropyQuery(config.alpha),
-        "all": AskAll,
-        "none": AskNone,
-        "random": lambda: AskRandomly(config.random_query_p),
-    }
     return Parts(
         domain,
         learner,
         expert,
-        policies[config.query_policy_name](),
-        explorers[config.explorer_name](),
+        _create(registry, "query_policies", config.query_policy_name, QueryContext(config)),
+        _create(
+            registry,
+            "explorers",
+            config.explorer_name,
+            explorer_context(config, world, task_planner),
+        ),
         task_planner,
         bilevel,
         sorted(
@@ -153,10 +137,43 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     )
 
 
+def explorer_context(
+    config: LearnConfig, world: WorldView, task_planner: TaskPlanner
+) -> ExplorerContext:
+    """What a run's explorer is built from; its planner plans over the models it is
+    given with the run's planning settings, but ``glib_timeout`` seconds per plan."""
+    bilevel = BilevelConfig(
+        config.n_abstract, config.n_samples, config.glib_timeout, config.max_samples
+    )
+
+    def make_planner(models: Models) -> BilevelPlanner:
+        return planner_for(world, models, task_planner, bilevel)
+
+    return ExplorerContext(config, world.controllers, world.simulate, make_planner)
+
+
+#: the methods apl calls on an explorer and a query policy (the Protocols' members)
+_METHODS = {"explorers": ("start", "next_action"), "query_policies": ("__call__",)}
+
+
+def _create(registry: Registry, group: str, name: str, context: object) -> Any:
+    """The explorer or query policy ``name`` built from ``context``; one built without the
+    methods apl will call is refused now, naming the plugin, rather than mid-episode."""
+    built = registry.create(group, name, context=context)
+    missing = [f"{m}()" for m in _METHODS[group] if not callable(getattr(built, m, None))]
+    if missing:
+        raise PluginError(
+            f"{KINDS[group]} plugin {name!r} built a {type(built).__name__}, which has no "
+            f"{' or '.join(missing)}; see docs/plugins.md"
+        )
+    return built
+
+
 def _plugins_named(config: LearnConfig) -> list[tuple[str, str]]:
     """(group, name) of each plugin a run's config names."""
     return [("domains", config.domain), ("planners", config.planner),
-            ("classifiers", config.classifier)]  # fmt: skip
+            ("classifiers", config.classifier), ("explorers", config.explorer_name),
+            ("query_policies", config.query_policy_name)]  # fmt: skip
 
 
 def _load_recorded_plugins(config: LearnConfig, registry: Registry, run_dir: Path) -> None:

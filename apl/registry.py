@@ -38,6 +38,9 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 GROUPS = ("planners", "classifiers", "domains", "explorers", "query_policies")
+#: what one plugin of each group is called in messages ("unknown query policy 'x'")
+KINDS = {"planners": "planner", "classifiers": "classifier", "domains": "domain",
+         "explorers": "explorer", "query_policies": "query policy"}  # fmt: skip
 _MARK = "__apl_plugin__"
 #: what a plugin name may be: names end up in run directories' config.json and, for
 #: domains, in folder names, so no separators, no "..", no spaces or shell syntax
@@ -61,8 +64,18 @@ BUILTINS: dict[str, dict[str, str]] = {
         "blocks": "apl.domains.blocks:Blocks",
         "two_rooms": "apl.domains.two_rooms:TwoRooms",
     },
-    "explorers": {},
-    "query_policies": {},
+    "explorers": {
+        "lookahead": "apl.explore.explorers:lookahead",
+        "glib": "apl.explore.explorers:glib",
+        "random": "apl.explore.explorers:random_actions",
+        "none": "apl.explore.explorers:no_actions",
+    },
+    "query_policies": {
+        "entropy": "apl.explore.query:entropy",
+        "all": "apl.explore.query:ask_all",
+        "none": "apl.explore.query:ask_none",
+        "random": "apl.explore.query:ask_randomly",
+    },
 }
 
 #: prefix -> "module:factory"; the factory takes the text after the colon
@@ -181,7 +194,7 @@ class Registry:
     def _add(self, group: str, name: str, ref: str | Any, source: str) -> None:
         if not _NAME.match(name) or ".." in name:
             self.broken[source] = (
-                f"has an invalid {group[:-1]} name {name!r}, not registered; use letters, "
+                f"has an invalid {KINDS[group]} name {name!r}, not registered; use letters, "
                 "digits, '_', '-' and '.', starting with a letter or digit"
             )
             return
@@ -227,16 +240,14 @@ class Registry:
         prefix, sep, rest = name.partition(":")
         if sep and prefix in PREFIXES.get(group, {}):
             if not rest:
-                raise PluginError(f"{group[:-1]} name {name!r} needs a name after '{prefix}:'")
+                raise PluginError(f"{KINDS[group]} name {name!r} needs a name after '{prefix}:'")
             factory = self._resolve(group, prefix, PREFIXES[group][prefix])
             return lambda **kwargs: factory(rest, **kwargs)
         table = self.entries.get(group, {})
         if name not in table:
             choices = ", ".join(self.names(group) + [f"{p}:NAME" for p in PREFIXES.get(group, {})])
             broken = "".join(f"; plugin {source} {why}" for source, why in self.broken.items())
-            raise PluginError(
-                f"unknown {group[:-1].replace('_', ' ')} {name!r}{broken}; choose one of {choices}"
-            )
+            raise PluginError(f"unknown {KINDS[group]} {name!r}{broken}; choose one of {choices}")
         ref = table[name]
         if isinstance(ref, str):
             obj = self._resolve(group, name, ref)
@@ -249,7 +260,7 @@ class Registry:
             return _import_ref(ref)
         except _ImportFailed as err:
             raise PluginError(
-                f"{group[:-1]} plugin {name!r} ({ref}) failed to import: {err}"
+                f"{KINDS[group]} plugin {name!r} ({ref}) failed to import: {err}"
             ) from None
 
     def create(self, group: str, name: str, **kwargs: Any) -> Any:
@@ -258,8 +269,9 @@ class Registry:
         try:
             return factory(**kwargs)
         except TypeError as err:
+            hint = _closest(factory, err)
             raise PluginError(
-                f"{group[:-1]} plugin {name!r} rejected its options: {err}{_closest(factory, err)}"
+                f"{KINDS[group]} plugin {name!r} rejected its options: {err}{hint}"
             ) from err
 
     def check_all(self, group: str) -> dict[str, str]:

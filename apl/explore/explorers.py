@@ -15,17 +15,23 @@
   models and execute the first plan found; a random action when none is found.
 * ``random``: a uniformly random action (controller, objects, parameters).
 * ``none``: no action; the episode ends after the initial state's query.
+
+Explorers are plugins (group ``explorers``): each name above is registered as a factory
+here, called with one keyword argument, ``context`` (an :class:`ExplorerContext`), as a
+drop-in explorer is (docs/plugins.md). The factories read their settings from the run's
+config, so the classes keep plain constructors for tests and for other explorers to reuse.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from apl.abstraction import abstract, all_ground_atoms
+from apl.config import LearnConfig
 from apl.learning.dataset import AtomDataset, LearnedInterpretation, binary_entropy
 from apl.operators import GroundOperator, Operator, ground_operators, typed_tuples
 from apl.planning.bilevel import BilevelPlanner, Simulator
@@ -42,12 +48,40 @@ class Models:
     dataset: AtomDataset
 
 
+@runtime_checkable
 class Explorer(Protocol):
-    """Chooses actions within an episode; ``start`` is called at each episode's reset."""
+    """Chooses actions within an episode; ``start`` is called at each episode's reset.
+
+    ``next_action`` returning None ends the episode. Every random draw comes from the
+    ``rng`` passed in, so a run is reproducible from its seed.
+    """
 
     def start(self, state: State, models: Models, rng: np.random.Generator) -> None: ...
 
     def next_action(self, state: State, rng: np.random.Generator) -> Action | None: ...
+
+
+@dataclass(frozen=True)
+class ExplorerContext:
+    """What an explorer plugin is built from, and all it may use besides the models it is
+    started with: the expert is not here, so an explorer cannot peek at the true
+    predicates.
+
+    ``config`` carries the settings (``max_trajs``, ``max_horizon``, ``glib_goals``, ...);
+    ``make_planner(models)`` is a bilevel planner over those models with the run's task
+    planner and ``glib_timeout`` per plan, for explorers that plan to goals of their own.
+    """
+
+    config: LearnConfig
+    controllers: tuple[Controller, ...]
+    simulate: Simulator
+    make_planner: Callable[[Models], BilevelPlanner]
+
+
+class ExplorerFactory(Protocol):
+    """A registered explorer: a class or function called with the run's context."""
+
+    def __call__(self, *, context: ExplorerContext) -> Explorer: ...
 
 
 def random_action(
@@ -204,3 +238,22 @@ class Glib(_PlanFollower):
             if result.solved and result.actions:
                 return result.actions
         return []
+
+
+def lookahead(*, context: ExplorerContext) -> Lookahead:
+    """The paper's explorer, with the config's ``max_trajs`` and ``max_horizon``."""
+    config = context.config
+    return Lookahead(context.controllers, context.simulate, config.max_trajs, config.max_horizon)
+
+
+def glib(*, context: ExplorerContext) -> Glib:
+    """GLIB-L1 with the config's ``glib_goals``, planning with the context's planner."""
+    return Glib(context.controllers, context.make_planner, context.config.glib_goals)
+
+
+def random_actions(*, context: ExplorerContext) -> RandomActions:
+    return RandomActions(context.controllers)
+
+
+def no_actions(*, context: ExplorerContext) -> NoActions:
+    return NoActions()

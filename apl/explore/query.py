@@ -4,21 +4,31 @@
 so α lies in (0, ln 2]; the paper's α = 0.05). ``all`` and ``none`` are the Ask All and Ask
 None baselines; ``random`` asks about each atom with probability p (the paper's 0.03,
 chosen to match Main's query rate).
+
+Query policies are plugins (group ``query_policies``): each name above is registered as a
+factory here, called with one keyword argument, ``context`` (a :class:`QueryContext`), as a
+drop-in policy is (docs/plugins.md).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from apl.config import LearnConfig
 from apl.learning.dataset import LearnedInterpretation
 from apl.structs import GroundAtom, State
 
 
+@runtime_checkable
 class QueryPolicy(Protocol):
+    """Picks the atoms of ``state`` to ask the expert about, from ``atoms`` (every ground
+    atom of the state), given the current classifiers; every random draw from ``rng``."""
+
     def __call__(
         self,
         state: State,
@@ -26,6 +36,20 @@ class QueryPolicy(Protocol):
         interpretation: LearnedInterpretation,
         rng: np.random.Generator,
     ) -> list[GroundAtom]: ...
+
+
+@dataclass(frozen=True)
+class QueryContext:
+    """What a query policy plugin is built from: the run's config, whose settings
+    (``alpha``, ``random_query_p``) the built-in policies take."""
+
+    config: LearnConfig
+
+
+class QueryPolicyFactory(Protocol):
+    """A registered query policy: a class or function called with the run's context."""
+
+    def __call__(self, *, context: QueryContext) -> QueryPolicy: ...
 
 
 class EntropyQuery:
@@ -88,3 +112,21 @@ class AskRandomly:
     ) -> list[GroundAtom]:
         draws = rng.uniform(size=len(atoms))
         return [a for a, u in zip(atoms, draws, strict=True) if u < self.p]
+
+
+def entropy(*, context: QueryContext) -> EntropyQuery:
+    """The paper's policy at the config's ``alpha``."""
+    return EntropyQuery(context.config.alpha)
+
+
+def ask_all(*, context: QueryContext) -> AskAll:
+    return AskAll()
+
+
+def ask_none(*, context: QueryContext) -> AskNone:
+    return AskNone()
+
+
+def ask_randomly(*, context: QueryContext) -> AskRandomly:
+    """Ask Randomly at the config's ``random_query_p``."""
+    return AskRandomly(context.config.random_query_p)

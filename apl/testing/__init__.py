@@ -13,6 +13,8 @@ _CHECKS = {
     "check_planner": "apl.testing.planners",
     "check_classifier": "apl.testing.classifiers",
     "check_domain": "apl.testing.domains",
+    "check_explorer": "apl.testing.exploration",
+    "check_query_policy": "apl.testing.exploration",
 }
 
 __all__ = sorted(_CHECKS)

@@ -1,0 +1,69 @@
+"""Short runs' metrics, pinned across refactors (issue 18: "a test pins one short run's
+metrics across the refactor").
+
+The expected lines were computed at commit 8935bcc, before explorers and query policies
+became registry plugins; the same config and seed must keep giving them, line by line.
+Main (lookahead + entropy) and random actions + random queries cover the built-ins that
+draw from the run's generators. GLIB is left out: it plans to its babbled goals within
+``glib_timeout`` seconds, so on a loaded machine its runs differ from one another
+already. A change that alters these numbers on purpose (a better learner) updates them
+here and says so.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from reliability_support import apl, metrics
+
+#: a short PickPlace1D run that solves some tasks: 9 transitions, 4 evaluation tasks
+CONFIG = """\
+transitions = 9
+eval_tasks = 4
+max_trajs = 10
+sampler_iterations = 200
+
+[classifier_options]
+max_iter = 200
+n_members = 3
+"""
+
+#: per metrics line: (transitions, query cost, solved, labelled atoms, operators) and the
+#: queries per predicate
+PINNED = {
+    "main": [
+        ((0, 0, 0, 6, 5), {}),
+        ((3, 21, 2, 27, 4), {"Covers": 12, "HandEmpty": 1, "Holding": 8}),
+        ((6, 38, 4, 44, 2), {"Covers": 26, "HandEmpty": 4, "Holding": 8}),
+        ((9, 41, 4, 47, 2), {"Covers": 29, "HandEmpty": 4, "Holding": 8}),
+    ],
+    "random": [
+        ((0, 0, 0, 6, 5), {}),
+        ((3, 9, 0, 15, 4), {"Covers": 6, "Holding": 3}),
+        ((6, 17, 0, 23, 3), {"Covers": 12, "Holding": 5}),
+        ((9, 23, 0, 29, 3), {"Covers": 14, "HandEmpty": 2, "Holding": 7}),
+    ],
+}
+OPTIONS = {
+    "main": ["--approach", "main"],
+    "random": ["--explorer", "random", "--query-policy", "random"],
+}
+EXTRA = {"main": "", "random": "random_query_p = 0.3\n"}
+
+
+@pytest.mark.parametrize("case", sorted(PINNED))
+def test_a_short_run_gives_its_pinned_metrics(case: str, tmp_path: Path) -> None:
+    config = tmp_path / "config.toml"
+    config.write_text(EXTRA[case] + CONFIG)
+    run = tmp_path / "run"
+    result = apl("learn", "--config", config, "--out", run, "--json", *OPTIONS[case])
+    assert result.returncode == 0, result.stderr[-2000:]
+    got = [
+        (
+            (r["transitions"], r["query_cost"], r["solved"], r["labelled_atoms"], r["operators"]),
+            r["queries_per_predicate"],
+        )
+        for r in metrics(run)
+    ]
+    assert got == PINNED[case]
