@@ -84,10 +84,10 @@ def measure(n: int, mode: str, iterations: int, repeats: int) -> dict[str, float
         start, start_cpu = time.perf_counter(), time.process_time()
         if mode == "loop":
             for i in range(MEMBERS):
-                MLPEnsemble(n_members=1, seed=i, **options).fit(X, y)
+                MLPEnsemble(n_members=1, random_state=i, **options).fit(X, y)
         else:
             rows = {"batch10": MEMBERS * n, "default": 10_000}[mode]
-            MLPEnsemble(n_members=MEMBERS, seed=0, batch_rows=rows, **options).fit(X, y)
+            MLPEnsemble(n_members=MEMBERS, random_state=0, batch_rows=rows, **options).fit(X, y)
         wall.append(time.perf_counter() - start)
         cpu.append(time.process_time() - start_cpu)
     return {

@@ -37,7 +37,7 @@ BUILT_INS = sorted(Registry.discover(use_env=False).names("classifiers"))
 
 @pytest.mark.parametrize("name", [*BUILT_INS, SVC])
 def test_every_registered_classifier_passes_check_classifier(registry: Registry, name: str) -> None:
-    check_classifier(registry.create("classifiers", name, seed=0))
+    check_classifier(classifier_factory(registry, name)(0).plugin)
 
 
 @pytest.mark.parametrize("name", ["forest", SVC])
@@ -62,7 +62,7 @@ def test_sklearn_prefix_passes_options_and_seed(registry: Registry) -> None:
     assert (forest.n_estimators, forest.random_state) == (5, 2)
     with pytest.raises(PluginError, match="LinearSVC has no predict_proba"):
         registry.create("classifiers", "sklearn:sklearn.svm.LinearSVC")
-    with pytest.raises(PluginError, match="inside sklearn"):
+    with pytest.raises(PluginError, match=r"os\.path is not a scikit-learn estimator class"):
         registry.create("classifiers", "sklearn:os.path")
 
 
@@ -168,7 +168,7 @@ def test_one_class_data_skips_training_and_predicts_that_class(
         proba = clf.fit(X, np.full(20, label)).predict_proba(X[:5])
         assert proba.tolist() == [[1.0 - label, float(label)]] * 5
         assert clf.member_proba(X[:5]).shape == (1, 5)
-    assert not hasattr(clf.plugin, "n_features_") and not hasattr(clf.plugin, "forest_")
+    assert not hasattr(clf.plugin, "n_features_in_") and not hasattr(clf.plugin, "forest_")
     with pytest.raises(ValueError, match=f"'{name}' was fitted on 4 feature"):
         clf.predict_proba(X[:, :3])
 
@@ -186,9 +186,9 @@ def test_batched_ensemble_equals_a_loop_over_members(solver: str, atol: float) -
     differences (about 5e-6 after 5 iterations, 2e-4 at convergence)."""
     X, y = _data()
     kw: dict[str, Any] = {"max_iter": 200, "solver": solver}
-    batched = MLPEnsemble(n_members=3, seed=5, **kw).fit(X, y)
-    looped = [MLPEnsemble(n_members=1, seed=5 + i, **kw).fit(X, y) for i in range(3)]
-    in_twos = MLPEnsemble(n_members=3, seed=5, batch_rows=2 * len(X), **kw).fit(X, y)
+    batched = MLPEnsemble(n_members=3, random_state=5, **kw).fit(X, y)
+    looped = [MLPEnsemble(n_members=1, random_state=5 + i, **kw).fit(X, y) for i in range(3)]
+    in_twos = MLPEnsemble(n_members=3, random_state=5, batch_rows=2 * len(X), **kw).fit(X, y)
     expected = np.concatenate([m.member_proba(X) for m in looped])
     np.testing.assert_allclose(batched.member_proba(X), expected, atol=atol)
     np.testing.assert_allclose(in_twos.member_proba(X), expected, atol=atol)
@@ -224,7 +224,7 @@ def test_repeated_rows_train_as_one_weighted_row() -> None:
     is the mean over the repeated rows, and the per-row tolerance holds on every one."""
     X, y = _data(n=60)
     Xr, yr = np.concatenate([X, X[:25], X[:10]]), np.concatenate([y, y[:25], y[:10]])
-    clf = MLPEnsemble(n_members=3, seed=3).fit(Xr, yr)
+    clf = MLPEnsemble(n_members=3, random_state=3).fit(Xr, yr)
     Xs, _, ws = clf._distinct(Xr, yr).members([0])
     assert Xs.shape[1] == 60 and float(ws.max()) == pytest.approx(3 / 95)
     p = clf.member_proba(Xr)
@@ -235,7 +235,7 @@ def test_repeated_rows_train_as_one_weighted_row() -> None:
 
 def test_numpy_inference_equals_the_torch_forward_pass() -> None:
     X, y = _data()
-    clf = MLPEnsemble(n_members=3, max_iter=200, seed=1).fit(X, y)
+    clf = MLPEnsemble(n_members=3, max_iter=200, random_state=1).fit(X, y)
     logits = MLPEnsemble._forward(clf.params_, clf._tensor(X).expand(3, *X.shape))
     np.testing.assert_allclose(clf.member_proba(X), torch.sigmoid(logits).numpy(), atol=1e-5)
 
@@ -245,7 +245,7 @@ def test_warm_start_continues_from_the_previous_weights() -> None:
     X2, y2 = _data(n=80, seed=1)
     # Adam: learning rate 0 below makes a fit that only re-expresses the weights
     warm = MLPEnsemble(
-        n_members=3, max_iter=400, warm_start=True, warm_iter=50, seed=2, solver="adam"
+        n_members=3, max_iter=400, warm_start=True, warm_iter=50, random_state=2, solver="adam"
     )
     warm.fit(X, y)
     first = [p.clone() for p in warm.params_]
@@ -259,7 +259,7 @@ def test_warm_start_continues_from_the_previous_weights() -> None:
     warm.fit(X2, y2)
     assert warm.n_iter_ <= 50  # continued: no fresh 400-step fit
     assert any(not torch.equal(a, b) for a, b in zip(first, warm.params_, strict=True))
-    cold = MLPEnsemble(n_members=3, max_iter=400, seed=2, solver="adam").fit(X, y)
+    cold = MLPEnsemble(n_members=3, max_iter=400, random_state=2, solver="adam").fit(X, y)
     assert cold.fit(X2, y2).n_iter_ > 50  # the default refits from scratch
 
 
@@ -277,7 +277,7 @@ def test_failed_members_are_retrained_with_fresh_weights() -> None:
     X, y = _data()
     # 30 Adam steps from N(0, 1) weights rarely reach a loss of 0.3: some members need
     # retries (L-BFGS gets there in fewer, so Adam makes the failures to retry)
-    kw: dict[str, Any] = {"n_members": 10, "max_iter": 30, "seed": 0, "solver": "adam"}
+    kw: dict[str, Any] = {"n_members": 10, "max_iter": 30, "random_state": 0, "solver": "adam"}
     clf = MLPEnsemble(fail_loss=0.3, max_tries=5, **kw).fit(X, y)
     once = MLPEnsemble(fail_loss=np.inf, max_tries=1, **kw).fit(X, y)
     assert clf.train_loss_.max() <= 0.3 or len(clf.train_loss_) < 10
@@ -286,7 +286,7 @@ def test_failed_members_are_retrained_with_fresh_weights() -> None:
 
 def test_forest_members_are_its_trees(registry: Registry) -> None:
     X, y = _data()
-    forest = registry.create("classifiers", "forest", seed=0, n_estimators=7).fit(X, y)
+    forest = registry.create("classifiers", "forest", random_state=0, n_estimators=7).fit(X, y)
     members = forest.member_proba(X)
     assert members.shape == (7, len(X))
     np.testing.assert_allclose(members.mean(axis=0), forest.predict_proba(X)[:, 1])

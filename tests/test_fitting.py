@@ -73,7 +73,7 @@ def test_lbfgs_minimises_independent_problems_each_to_its_own_optimum() -> None:
 def test_the_hand_written_gradient_is_autograds() -> None:
     """The ensemble's L-BFGS objective differentiates by hand; it must equal autograd."""
     ensemble = MLPEnsemble(hidden=(8, 5))
-    ensemble.n_features_ = 4
+    ensemble.n_features_in_ = 4
     params = ensemble._init([1, 2, 3])
     gen = torch.Generator().manual_seed(0)
     X = torch.rand(3, 20, 4, generator=gen, dtype=torch.float64)
@@ -94,7 +94,7 @@ def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPl
     measured where errors are: balanced accuracy, the true atoms being rare."""
     X, y = _covers_atoms(domain, 40, "demo")
     Xt, yt = _covers_atoms(domain, 50, "test")
-    clf = MLPEnsemble(seed=SEED).fit(X, y)
+    clf = MLPEnsemble(random_state=SEED).fit(X, y)
     assert clf.solver == "lbfgs"
     assert len(clf.train_loss_) == clf.n_members  # no member dropped
     p = clf.member_proba(X)  # every member trains on every row

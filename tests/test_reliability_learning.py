@@ -42,7 +42,7 @@ def test_members_that_do_not_converge_are_dropped_and_the_others_kept(
     rounding, which can move a member across the median threshold.)"""
     X, y = _data()
     settings = {"max_iter": 40, "max_tries": 1, "solver": "adam"}
-    alone = [MLPEnsemble(n_members=1, fail_loss=np.inf, seed=i, **settings).fit(X, y)
+    alone = [MLPEnsemble(n_members=1, fail_loss=np.inf, random_state=i, **settings).fit(X, y)
              for i in range(6)]  # fmt: skip
     losses = np.array([m.train_loss_[0] for m in alone])
     threshold = float(np.median(losses))
@@ -50,7 +50,8 @@ def test_members_that_do_not_converge_are_dropped_and_the_others_kept(
     converged = [i for i in range(6) if losses[i] <= threshold and both_classes[i]]
     assert 0 < len(converged) < 6
     with caplog.at_level(logging.WARNING):
-        ensemble = MLPEnsemble(n_members=6, fail_loss=threshold, seed=0, **settings).fit(X, y)
+        ensemble = MLPEnsemble(n_members=6, fail_loss=threshold, random_state=0, **settings)
+        ensemble.fit(X, y)
     assert f"dropped, {len(converged)} of 6 members remain" in caplog.text
     expected = np.concatenate([alone[i].member_proba(X) for i in converged])
     np.testing.assert_allclose(ensemble.member_proba(X), expected, atol=1e-5)

@@ -1,10 +1,12 @@
 """The predicate-classifier contract, shaped exactly like scikit-learn's, and its guard.
 
-A predicate classifier is built with its hyperparameters and a seed, learns with
+A predicate classifier is built with its hyperparameters and a seed (``random_state``,
+scikit-learn's name, when its constructor takes it; see :func:`seed_keyword`), learns with
 ``fit(X, y)`` (returning ``self``) and answers with ``predict_proba(X)`` of shape (n, 2),
 column 1 being P(true). Ensembles also give ``member_proba(X)``, shape (k, n), the
 per-member P(true). Because this is scikit-learn's shape, every scikit-learn classifier is
-already a plugin: ``sklearn:sklearn.svm.SVC`` builds one through :func:`sklearn_classifier`.
+already a plugin: ``sklearn:sklearn.svm.SVC``, or any importable estimator class as
+``sklearn:package.module:Class``, builds one through :func:`sklearn_classifier`.
 
 apl never calls a plugin directly. :class:`CheckedClassifier` stands between them and does
 what every plugin would otherwise repeat or get subtly wrong: it refuses a plugin that
@@ -185,27 +187,67 @@ class CheckedClassifier:
             )
 
 
+def seed_keyword(factory: Callable[..., Any]) -> str | None:
+    """The keyword a classifier plugin takes its seed by, read from its signature.
+
+    ``random_state`` when it names one: scikit-learn's name, which apl's built-ins take and
+    a scikit-learn class registered directly (an entry point to ``xgboost:XGBClassifier``,
+    say) only knows. Otherwise ``seed``, apl's own name, which drop-in plugins written to
+    it take (and which a factory taking ``**kwargs``, such as a prefixed name's, passes
+    on). None for a constructor that names neither: it has no randomness to seed
+    (scikit-learn's ``KNeighborsClassifier``, say), and any keyword would be refused.
+    """
+    try:
+        params = inspect.signature(factory).parameters
+    except (TypeError, ValueError):  # some builtins and C types have no signature
+        return "seed"
+    if "random_state" in params:
+        return "random_state"
+    if "seed" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return "seed"
+    return None
+
+
 def classifier_factory(
     registry: Registry, name: str, *, fit_timeout: float | None = None, **options: Any
 ) -> ClassifierFactory:
     """A seed -> :class:`CheckedClassifier` factory for the registered classifier ``name``.
 
-    ``options`` are the plugin's hyperparameters from the config; the seed is passed as
-    ``seed=``. One instance is built now, so a missing or broken plugin, or options it
-    rejects, fail before any training starts. ``fit_timeout`` bounds each ``fit``.
+    ``options`` are the plugin's hyperparameters from the config; the seed is passed by
+    :func:`seed_keyword`'s name, so the config may not set that option itself. One
+    instance is built now, and its ``check_params()`` called where it has one, so a
+    missing or broken plugin, or options it rejects, fail before any training starts
+    (scikit-learn's rule keeps that check out of a constructor). ``fit_timeout`` bounds
+    each ``fit``.
     """
-    registry.create("classifiers", name, seed=0, **options)
+    keyword = seed_keyword(registry.load("classifiers", name))
+    if keyword is not None and keyword in options:
+        raise PluginError(
+            f"classifier plugin {name!r}: its options set {keyword!r}, which apl sets itself "
+            "(from the run's seed, one per predicate); drop it"
+        )
+
+    def build(seed: int) -> Any:
+        seeded = {} if keyword is None else {keyword: seed}
+        return registry.create("classifiers", name, **seeded, **options)
+
+    check = getattr(build(0), "check_params", None)
+    if callable(check):
+        check()
 
     def make(seed: int) -> CheckedClassifier:
-        plugin = registry.create("classifiers", name, seed=seed, **options)
-        return CheckedClassifier(plugin, name, fit_timeout)
+        return CheckedClassifier(build(seed), name, fit_timeout)
 
     return make
 
 
 def sklearn_classifier(path: str, seed: int = 0, **kwargs: Any) -> Any:
-    """Build the scikit-learn classifier ``module.Class`` (the ``sklearn:`` prefix).
+    """Build the estimator class ``path`` names (the ``sklearn:`` prefix).
 
+    ``path`` is ``package.module:Class`` or ``package.module.Class``: a class in
+    scikit-learn, in xgboost or lightgbm, or in a user's own importable module. It must be
+    a scikit-learn estimator (a subclass of ``sklearn.base.BaseEstimator``): a run's
+    config.json names it, and apl builds nothing else from such a name.
     ``kwargs`` go to its constructor unchanged; ``seed`` becomes ``random_state`` when the
     class takes one. A class with a ``probability`` switch (``SVC``, ``NuSVC``) only has
     ``predict_proba`` when it is on, so it defaults to ``probability=True`` unless the
@@ -213,13 +255,7 @@ def sklearn_classifier(path: str, seed: int = 0, **kwargs: Any) -> Any:
     to be removed in 1.11). A classifier that still has no ``predict_proba`` (``LinearSVC``,
     say) is refused here rather than at its first prediction.
     """
-    module_name, _, class_name = path.rpartition(".")
-    if not module_name.startswith("sklearn"):
-        raise PluginError(f"sklearn:{path}: name a class inside sklearn, e.g. sklearn.svm.SVC")
-    try:
-        cls = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError) as err:
-        raise PluginError(f"sklearn:{path}: cannot import it: {err}") from err
+    cls = _estimator_class(path)
     params = inspect.signature(cls).parameters
     for key in kwargs:
         if key not in params:
@@ -237,3 +273,31 @@ def sklearn_classifier(path: str, seed: int = 0, **kwargs: Any) -> Any:
             "probabilities, so choose a classifier that has them"
         )
     return estimator
+
+
+def _estimator_class(path: str) -> type:
+    """The estimator class ``module:Class`` or ``module.Class``; a PluginError naming
+    ``sklearn:path`` when it cannot be imported or is not a scikit-learn estimator."""
+    from sklearn.base import BaseEstimator  # scikit-learn loads only for this prefix
+
+    module_name, colon, class_name = path.partition(":")
+    if not colon:
+        module_name, _, class_name = path.rpartition(".")
+    if not module_name or not class_name:
+        raise PluginError(
+            f"sklearn:{path}: name a class as module:Class or module.Class, e.g. "
+            "sklearn.svm:SVC or sklearn.svm.SVC"
+        )
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as err:  # whatever a module's import raises, one line naming it
+        raise PluginError(f"sklearn:{path}: cannot import it: {type(err).__name__}: {err}") from err
+    cls = getattr(module, class_name, None)
+    if cls is None:
+        raise PluginError(f"sklearn:{path}: {module_name} has no attribute {class_name!r}")
+    if not (isinstance(cls, type) and issubclass(cls, BaseEstimator)):
+        raise PluginError(
+            f"sklearn:{path} is not a scikit-learn estimator class (a subclass of "
+            "sklearn.base.BaseEstimator)"
+        )
+    return cls

@@ -8,58 +8,49 @@ in uncertainty-driven querying and exploration.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike
 from sklearn.ensemble import RandomForestClassifier
 
 from apl.learning.classifier import FloatArray
+from apl.plugins.classifiers.estimator import BinaryClassifier
 
 
-class RandomForest:
-    """``sklearn.ensemble.RandomForestClassifier`` behind apl's classifier contract."""
+class RandomForest(BinaryClassifier):
+    """``sklearn.ensemble.RandomForestClassifier`` behind apl's classifier contract, itself a
+    scikit-learn classifier that adds ``member_proba`` (its trees)."""
 
     def __init__(
         self,
         n_estimators: int = 100,
         max_depth: int | None = None,
         min_samples_leaf: int = 1,
-        seed: int = 0,
+        random_state: int | None = 0,
     ) -> None:
         self.n_estimators = n_estimators
         self.max_depth = max_depth
         self.min_samples_leaf = min_samples_leaf
-        self.seed = seed
+        self.random_state = random_state
 
-    def fit(self, X: FloatArray, y: NDArray[np.int_]) -> RandomForest:
+    def fit(self, X: ArrayLike, y: ArrayLike) -> RandomForest:
+        """Fit the forest on the labels as 0/1 indices into ``classes_``, so that column 1
+        of its per-class probabilities is always P(``classes_[1]``)."""
+        X_, index = self._fit_data(X, y)
         self.forest_ = RandomForestClassifier(
             n_estimators=self.n_estimators,
             max_depth=self.max_depth,
             min_samples_leaf=self.min_samples_leaf,
-            random_state=self.seed,
+            random_state=self.random_state,
             n_jobs=1,
-        ).fit(X, np.asarray(y).astype(np.int64))
+        ).fit(X_, index)
         return self
 
-    def member_proba(self, X: FloatArray) -> FloatArray:
-        """Each tree's P(true); their mean is the forest's ``predict_proba``."""
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim != 2 or X.shape[1] != self.forest_.n_features_in_:
-            raise ValueError(
-                f"RandomForest was fitted on {self.forest_.n_features_in_} feature(s); got "
-                f"input of shape {X.shape}"
-            )
-        column = self._true_column()
-        trees = self.forest_.estimators_
-        return np.stack([self._take(t.predict_proba(X), column) for t in trees])
+    def member_proba(self, X: ArrayLike) -> FloatArray:
+        """Each tree's P(``classes_[1]``); their mean is the forest's ``predict_proba``."""
+        X_ = self._rows(X)
+        return np.stack([t.predict_proba(X_)[:, 1] for t in self.forest_.estimators_])
 
-    def predict_proba(self, X: FloatArray) -> FloatArray:
-        p = self._take(self.forest_.predict_proba(X), self._true_column())
+    def predict_proba(self, X: ArrayLike) -> FloatArray:
+        """Shape (n, 2): 1 - p and p, p being the forest's P(``classes_[1]``)."""
+        X_ = self._rows(X)  # first: an unfitted forest is a NotFittedError
+        p = self.forest_.predict_proba(X_)[:, 1]
         return np.stack([1.0 - p, p], axis=1)
-
-    def _true_column(self) -> int | None:
-        """Where P(true) is in scikit-learn's per-class columns, which list only classes seen."""
-        hits = np.flatnonzero(self.forest_.classes_ == 1)
-        return int(hits[0]) if hits.size else None
-
-    @staticmethod
-    def _take(proba: FloatArray, column: int | None) -> FloatArray:
-        return proba[:, column] if column is not None else np.zeros(proba.shape[0])

@@ -51,16 +51,18 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from numbers import Integral
 from typing import Any
 
 import numpy as np
 import torch
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from apl.learning.classifier import FloatArray
 from apl.learning.dataset import column_scaling
 from apl.learning.lbfgs import minimize
 from apl.learning.threads import single_thread
+from apl.plugins.classifiers.estimator import BinaryClassifier
 
 log = logging.getLogger(__name__)
 
@@ -74,8 +76,14 @@ SOLVERS = tuple(DEFAULT_MAX_ITER)
 _CHECK_EVERY = 50
 
 
-class MLPEnsemble:
+class MLPEnsemble(BinaryClassifier):
     """k MLPs trained together; P(true) is the mean of the members' probabilities.
+
+    A scikit-learn classifier (:class:`~apl.plugins.classifiers.estimator.BinaryClassifier`):
+    the constructor stores its arguments as given and nothing else, so ``clone``,
+    ``get_params`` and ``set_params`` work, and ``fit`` validates them
+    (:meth:`check_params`), as scikit-learn's rule is. ``random_state`` (an int) seeds the
+    members; apl gives each predicate's classifier its own.
 
     Hyperparameters (defaults chosen on PickPlace1D's expert-labelled demonstration states):
 
@@ -116,8 +124,6 @@ class MLPEnsemble:
       from its checkpoint's data, no longer continues exactly as the stopped one would.
     """
 
-    n_features_: int  # set by fit
-
     def __init__(
         self,
         n_members: int = 10,
@@ -136,10 +142,10 @@ class MLPEnsemble:
         history: int = 10,
         common_per_rare: float | None = None,
         min_scale: float = 1.0,
-        seed: int = 0,
+        random_state: int = 0,
     ) -> None:
         self.n_members = n_members
-        self.hidden = tuple(hidden)
+        self.hidden = hidden
         self.learning_rate = learning_rate
         self.max_iter = max_iter
         self.patience = patience
@@ -154,17 +160,25 @@ class MLPEnsemble:
         self.history = history
         self.common_per_rare = common_per_rare
         self.min_scale = min_scale
-        self.seed = seed
-        self._check()  # here too, so a config's bad options fail before a run starts
+        self.random_state = random_state
 
-    def _check(self) -> None:
-        """Refuse hyperparameters no fit could use, naming the first one wrong."""
+    def check_params(self) -> None:
+        """Refuse hyperparameters no fit could use, naming the first one wrong.
+
+        ``fit`` calls it first; apl also calls it on the instance it builds before a run
+        starts (:func:`apl.learning.classifier.classifier_factory`), so a config's bad
+        options stop the run before any work, though the constructor, as scikit-learn
+        requires of it, takes any value.
+        """
+        if not isinstance(self.random_state, Integral):
+            raise ValueError(f"random_state must be an int, got {self.random_state!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
             raise ValueError("n_members, max_tries, max_iter and warm_iter must be at least 1")
-        if not self.hidden or not all(isinstance(h, int) and h >= 1 for h in self.hidden):
-            raise ValueError(f"hidden must list layer widths >= 1, got {list(self.hidden)}")
+        widths = self.hidden if isinstance(self.hidden, list | tuple) else ()
+        if not widths or not all(isinstance(h, int) and h >= 1 for h in widths):
+            raise ValueError(f"hidden must list layer widths >= 1, got {self.hidden!r}")
         if self.history < 1 or self.batch_rows < 1:
             raise ValueError("history and batch_rows must be at least 1")
         if not 0 < self.tol < math.inf:
@@ -175,24 +189,25 @@ class MLPEnsemble:
         if self.common_per_rare is not None and not self.common_per_rare > 0:
             raise ValueError(f"common_per_rare must be > 0 or None, got {self.common_per_rare}")
 
-    def fit(self, X: FloatArray, y: NDArray[np.int_]) -> MLPEnsemble:
+    def fit(self, X: ArrayLike, y: ArrayLike) -> MLPEnsemble:
         """Train every member; retry failed ones with fresh weights; drop hopeless ones.
 
-        Member i's first attempt uses seed ``seed + i`` (as the authors' code does); its
-        attempt t uses ``seed + i + t * n_members``, so results depend on the seed only.
+        Member i's first attempt uses seed ``random_state + i`` (as the authors' code
+        does); its attempt t uses ``random_state + i + t * n_members``, so results depend
+        on ``random_state`` only.
         """
-        self._check()
-        X = np.asarray(X, dtype=np.float64)
+        self.check_params()
+        fitted_width = getattr(self, "n_features_in_", None)
+        data, labels = self._fit_data(X, y)
         if (
             self.warm_start
             and hasattr(self, "params_")
-            and self.n_features_ == X.shape[1]
-            and self._continue(X, y)
+            and fitted_width == data.shape[1]
+            and self._continue(data, labels)
         ):
             return self
-        self.n_features_ = X.shape[1]
-        self.low_, self.scale_ = column_scaling(X, self.min_scale)
-        rows = self._distinct(X, y)
+        self.low_, self.scale_ = column_scaling(data, self.min_scale)
+        rows = self._distinct(data, labels)
         with single_thread():
             members: dict[int, Params] = {}
             losses = np.full(self.n_members, np.inf)
@@ -245,7 +260,7 @@ class MLPEnsemble:
             old = (self.low_, self.scale_)
             self.low_, self.scale_ = low, scale
             rows = self._distinct(X, y)
-            Xs, ys, ws = rows.members([self.seed + i for i in range(weight.shape[0])])
+            Xs, ys, ws = rows.members([self.random_state + i for i in range(weight.shape[0])])
             params, steps = self._train(start, Xs, ys, ws, self.warm_iter)
             losses, failed = self._assess(params, Xs, ys, ws)
         if failed.any():
@@ -261,7 +276,7 @@ class MLPEnsemble:
         self, todo: list[int], attempt: int, rows: _Rows
     ) -> tuple[Params, NDArray[np.float64], NDArray[np.bool_]]:
         """Train fresh weights for members ``todo``, batch by batch; their losses and failures."""
-        seeds = [self.seed + i + attempt * self.n_members for i in todo]
+        seeds = [self.random_state + i + attempt * self.n_members for i in todo]
         Xs, ys, ws = rows.members(seeds)
         size = max(1, self.batch_rows // Xs.shape[1])
         params: list[Params] = []
@@ -288,25 +303,22 @@ class MLPEnsemble:
             self.common_per_rare,
         )
 
-    def member_proba(self, X: FloatArray) -> FloatArray:
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim != 2 or X.shape[1] != self.n_features_:
-            raise ValueError(
-                f"MLPEnsemble was fitted on {self.n_features_} feature(s); got input of "
-                f"shape {X.shape}"
-            )
+    def member_proba(self, X: ArrayLike) -> FloatArray:
+        """Shape (k, n): each member's P(``classes_[1]``), P(true) for apl's 0/1 labels."""
+        rows = self._rows(X)
         # numpy, not torch: prediction is called once per state with a handful of rows
         # (abstraction in lookahead and refinement), where torch's per-call overhead is
         # most of the cost; numpy's matmuls take a quarter of the time (bench/full_run.py)
         W = self.weights_
-        h = ((X - self.low_) / self.scale_)[None]
+        h = ((rows - self.low_) / self.scale_)[None]
         for layer in range(0, len(W) - 2, 2):
             h = np.maximum(h @ W[layer] + W[layer + 1], 0.0)
         logits = (h @ W[-2] + W[-1])[..., 0]
         out: FloatArray = 0.5 * (1.0 + np.tanh(0.5 * logits))  # sigmoid, overflow-free
         return out
 
-    def predict_proba(self, X: FloatArray) -> FloatArray:
+    def predict_proba(self, X: ArrayLike) -> FloatArray:
+        """Shape (n, 2): 1 - p and p, p being the members' mean P(``classes_[1]``)."""
         p = self.member_proba(X).mean(axis=0)
         return np.stack([1.0 - p, p], axis=1)
 
@@ -315,7 +327,7 @@ class MLPEnsemble:
 
     def _init(self, seeds: Sequence[int]) -> Params:
         """Stacked (k, ...) weights and biases, member j drawn from N(0, 1) with seeds[j]."""
-        sizes = [self.n_features_, *self.hidden, 1]
+        sizes = [self.n_features_in_, *self.hidden, 1]
         per_member: list[Params] = []
         for s in seeds:
             gen = torch.Generator().manual_seed(s)
@@ -531,8 +543,15 @@ def _loss_and_grad(
     return rows, torch.cat(flat, dim=1)
 
 
-def single_mlp(**hyperparameters: Any) -> MLPEnsemble:
-    """One MLP of the ensemble's shape (``n_members=1``): the paper's no-ensemble ablation."""
+def single_mlp(*, random_state: int = 0, **hyperparameters: Any) -> MLPEnsemble:
+    """One MLP of the ensemble's shape (``n_members=1``): the paper's no-ensemble ablation.
+
+    A function rather than a class, so that the estimator it returns is an ``MLPEnsemble``
+    whose ``get_params`` include ``n_members=1``: ``clone`` and ``GridSearchCV`` keep the
+    single member without a second class repeating the ensemble's signature. It names
+    ``random_state`` so that apl seeds it by that name
+    (:func:`apl.learning.classifier.seed_keyword`).
+    """
     if "n_members" in hyperparameters:
         raise TypeError("the single MLP has exactly one member; drop n_members")
-    return MLPEnsemble(n_members=1, **hyperparameters)
+    return MLPEnsemble(n_members=1, random_state=random_state, **hyperparameters)
