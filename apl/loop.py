@@ -114,11 +114,13 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     else:
         expert = OracleExpert(domain.expert_interpretation(), config.label_noise, config.seed)
     bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.timeout, config.max_samples)
+    members = callable(getattr(factory(0).plugin, "member_proba", None))
+    query_context = QueryContext(config, config.classifier, members)
     return Parts(
         domain,
         learner,
         expert,
-        _create(registry, "query_policies", config.query_policy_name, QueryContext(config)),
+        _create(registry, "query_policies", config.query_policy_name, query_context),
         _create(
             registry,
             "explorers",

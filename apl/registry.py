@@ -75,6 +75,7 @@ BUILTINS: dict[str, dict[str, str]] = {
         "all": "apl.explore.query:ask_all",
         "none": "apl.explore.query:ask_none",
         "random": "apl.explore.query:ask_randomly",
+        "bald": "apl.explore.query:bald",
     },
 }
 

@@ -104,7 +104,7 @@ OUT_OF_RANGE: list[tuple[str, Any, str]] = [
         "max_horizon", "glib_goals", "min_operator_data", "sampler_iterations")],
     ("approach", "mian", "unknown approach 'mian'; choose one of main, glib"),
     ("explorer", "greedy", "unknown explorer 'greedy'; choose one of glib, lookahead"),
-    ("query_policy", "greedy", "unknown query policy 'greedy'; choose one of all, entropy"),
+    ("query_policy", "greedy", "unknown query policy 'greedy'; choose one of all, bald"),
     ("expert", "robot", "unknown expert 'robot'; choose one of oracle, human"),
     ("domain", "../elsewhere", "domain name '../elsewhere' cannot name a folder"),
     ("planner", "command", "planner 'command' needs planner_command"),

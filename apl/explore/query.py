@@ -3,7 +3,11 @@
 ``entropy`` is the paper's policy: every atom whose ensemble entropy exceeds α (natural log,
 so α lies in (0, ln 2]; the paper's α = 0.05). ``all`` and ``none`` are the Ask All and Ask
 None baselines; ``random`` asks about each atom with probability p (the paper's 0.03,
-chosen to match Main's query rate).
+chosen to match Main's query rate). ``bald`` (issue 19, the paper's suggested remedy for
+noisy experts) asks about every atom whose BALD score, the mutual information between
+its label and the ensemble member, exceeds the same α: the entropy of the members' mean
+less the members' mean entropy, i.e. only the part of the uncertainty that comes from
+the members disagreeing (epistemic), not from each member being unsure (aleatoric).
 
 Query policies are plugins (group ``query_policies``): each name above is registered as a
 factory here, called with one keyword argument, ``context`` (a :class:`QueryContext`), as a
@@ -20,8 +24,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from apl.config import LearnConfig
-from apl.learning.dataset import LearnedInterpretation
-from apl.structs import GroundAtom, State
+from apl.learning.classifier import FloatArray
+from apl.learning.dataset import LearnedInterpretation, binary_entropy
+from apl.registry import PluginError
+from apl.structs import GroundAtom, Predicate, State
 
 
 @runtime_checkable
@@ -41,9 +47,14 @@ class QueryPolicy(Protocol):
 @dataclass(frozen=True)
 class QueryContext:
     """What a query policy plugin is built from: the run's config, whose settings
-    (``alpha``, ``random_query_p``) the built-in policies take."""
+    (``alpha``, ``random_query_p``) the built-in policies take, and what the run's
+    classifier plugin (``classifier``, its name) gives: ``members`` says whether it has
+    ``member_proba``, the per-member probabilities a disagreement score needs (without
+    it, ``member_proba`` answers as one member, which never disagrees)."""
 
     config: LearnConfig
+    classifier: str
+    members: bool
 
 
 class QueryPolicyFactory(Protocol):
@@ -60,6 +71,12 @@ class EntropyQuery:
             raise ValueError(f"alpha must lie in (0, ln 2 = {math.log(2):.4f}], got {alpha}")
         self.alpha = alpha
 
+    def score(
+        self, state: State, atoms: Sequence[GroundAtom], interpretation: LearnedInterpretation
+    ) -> FloatArray:
+        """Each atom's uncertainty in nats, compared with ``alpha``: here its entropy."""
+        return interpretation.entropy(state, atoms)
+
     def __call__(
         self,
         state: State,
@@ -69,8 +86,35 @@ class EntropyQuery:
     ) -> list[GroundAtom]:
         if not atoms:
             return []
-        entropy = interpretation.entropy(state, atoms)
-        return [a for a, h in zip(atoms, entropy, strict=True) if h > self.alpha]
+        score = self.score(state, atoms, interpretation)
+        return [a for a, h in zip(atoms, score, strict=True) if h > self.alpha]
+
+
+def mutual_information(
+    state: State, atoms: Sequence[GroundAtom], interpretation: LearnedInterpretation
+) -> FloatArray:
+    """BALD's score of each atom in nats: H(mean of the members' P(true)) less the mean of
+    the members' H(P(true)). It lies in [0, ln 2] and is at most the atom's entropy; it is
+    0 where every member says the same, however unsure each one is."""
+    out = np.zeros(len(atoms))
+    positions: dict[Predicate, list[int]] = {}
+    for i, atom in enumerate(atoms):
+        positions.setdefault(atom.predicate, []).append(i)
+    for predicate, index in positions.items():
+        groundings = [atoms[i].objects for i in index]
+        members = interpretation[predicate].member_proba(state, groundings)  # (k, n)
+        mean_entropy = binary_entropy(members).mean(axis=0)
+        out[index] = np.maximum(binary_entropy(members.mean(axis=0)) - mean_entropy, 0.0)
+    return out
+
+
+class BaldQuery(EntropyQuery):
+    """Ask about every atom whose BALD score (:func:`mutual_information`) exceeds ``alpha``."""
+
+    def score(
+        self, state: State, atoms: Sequence[GroundAtom], interpretation: LearnedInterpretation
+    ) -> FloatArray:
+        return mutual_information(state, atoms, interpretation)
 
 
 class AskAll:
@@ -117,6 +161,18 @@ class AskRandomly:
 def entropy(*, context: QueryContext) -> EntropyQuery:
     """The paper's policy at the config's ``alpha``."""
     return EntropyQuery(context.config.alpha)
+
+
+def bald(*, context: QueryContext) -> BaldQuery:
+    """BALD at the config's ``alpha``; refused for a classifier without members, with which
+    the score would be 0 everywhere and nothing would ever be asked."""
+    if not context.members:
+        raise PluginError(
+            f"query policy 'bald' needs a classifier with ensemble members (member_proba); "
+            f"classifier {context.classifier!r} has none: use --classifier ensemble, or "
+            "another query policy"
+        )
+    return BaldQuery(context.config.alpha)
 
 
 def ask_all(*, context: QueryContext) -> AskAll:

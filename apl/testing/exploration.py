@@ -252,7 +252,7 @@ def check_explorer(make: ExplorerFactory, config: LearnConfig = CONFIG) -> None:
 class _QueryChecker(_Checker):
     def __init__(self, make: QueryPolicyFactory, config: LearnConfig) -> None:
         super().__init__("check_query_policy", make)
-        self.context = QueryContext(config)
+        self.context = QueryContext(config, "fixture", members=True)
 
     def new(self) -> QueryPolicy:
         built: QueryPolicy = self.build(self.context, ("__call__",))
