@@ -155,7 +155,7 @@ def test_report_builds_from_the_results_folder(runs: list[Path], tmp_path: Path)
         total = sum(float(r["mean"]) for r in bars if r["transitions"] == budget)
         assert total == pytest.approx(TASKS)  # every task is one of the three
     table = read_csv(out / "runs.csv")
-    assert all(r["wall_s"] and float(r["eval_s"]) >= 0 for r in table)
+    assert all(r["elapsed_s"] and float(r["eval_s"]) >= 0 for r in table)
     assert "## Wall time of every cell" in summary
 
 
@@ -176,7 +176,7 @@ def test_the_loop_s_time_fields_are_read(runs: list[Path], tmp_path: Path) -> No
     assert summary["wall_s"] == 100.0 * len(lines) and summary["eval_s"] == 2.0 * len(lines)
     assert apl_here("report", cell, "--out", tmp_path / "out").returncode == 0
     (row,) = read_csv(tmp_path / "out" / "runs.csv")
-    assert float(row["eval_s"]) == 2.0 * len(lines) and float(row["wall_s"]) == 100 * len(lines)
+    assert float(row["eval_s"]) == 2.0 * len(lines) and float(row["elapsed_s"]) == 100 * len(lines)
     assert (tmp_path / "out" / "summary.md").read_text().startswith("# Report on 1 run\n")
 
 

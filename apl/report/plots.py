@@ -43,13 +43,16 @@ def common_range(curves: Sequence[Curve]) -> float | None:
     return min(ends) if ends else None
 
 
-def seeds_label(cond: str, counts: Sequence[int]) -> str:
-    """A legend entry with the seeds behind the line: ``main (3 seeds)``, or per domain
-    (``main (seeds 3, 3, 1)``) where the domains differ."""
-    if len(set(counts)) == 1:
-        n = counts[0]
-        return f"{cond} ({n} seed{'s' if n != 1 else ''})"
-    return f"{cond} (seeds {', '.join(str(n) for n in counts)})"
+def seeds_label(cond: str, counts: Sequence[tuple[str, int]]) -> str:
+    """A legend entry with the seeds behind the line: ``main (3 seeds)``, or each domain's
+    where they differ (``main (pickplace1d 1 seed, two_rooms 3 seeds)``)."""
+    if len({n for _, n in counts}) == 1:
+        return f"{cond} ({_seeds(counts[0][1])})"
+    return f"{cond} ({', '.join(f'{domain} {_seeds(n)}' for domain, n in counts)})"
+
+
+def _seeds(n: int) -> str:
+    return f"{n} seed{'' if n == 1 else 's'}"
 
 
 def curve_figure(
@@ -66,13 +69,13 @@ def curve_figure(
     In each domain every line is drawn over the same range of transitions, the
     :func:`common_range` of that domain's lines, so no approach looks better for having
     been run longer; each line is cut where its seeds stop counting, and the legend says
-    how many seeds each line has (per domain, in column order, where they differ). A
+    how many seeds each line has (each domain's, where they differ). A
     condition that is one point is drawn as one. ``top`` caps a metric's axis (tasks
     solved at the number of tasks).
     """
     fig = Figure(figsize=(4.4 * len(domains) + 2.6, 3.0 * len(metrics)), layout="constrained")
     axes = fig.subplots(len(metrics), len(domains), squeeze=False)
-    shown: dict[str, list[int]] = {}
+    shown: dict[str, list[tuple[str, int]]] = {}
     for col, domain in enumerate(domains):
         here = [curves[(domain, c, m)] for c in conditions for m, _ in metrics
                 if (domain, c, m) in curves]  # fmt: skip
@@ -85,7 +88,7 @@ def curve_figure(
                     continue
                 _draw(ax, c, colour[cond], end)
                 if row == 0:
-                    shown.setdefault(cond, []).append(c.seeds)
+                    shown.setdefault(cond, []).append((domain, c.seeds))
             ax.set_ylim(0, (top or {}).get(metric))
             if end is not None and end > 0:
                 ax.set_xlim(-0.02 * end, 1.02 * end)  # a margin: No Actions' point is at 0
@@ -97,8 +100,7 @@ def curve_figure(
     handles = [Line2D([], [], color=colour[c], lw=2, marker="o", ms=0) for c in shown]
     labels = [seeds_label(c, counts) for c, counts in shown.items()]
     fig.legend(handles, labels, loc="outside right upper")
-    per_domain = any(len(set(counts)) > 1 for counts in shown.values())
-    fig.suptitle(title + (f" (seeds per domain: {', '.join(domains)})" if per_domain else ""))
+    fig.suptitle(title)
     return fig
 
 
@@ -139,6 +141,8 @@ def failure_figure(
     ``bars[(domain, budget)]`` lists (label, {outcome: mean}) in the order drawn.
     """
     rows = max(len(b) for b in budgets.values())
+    # bar places per panel: a panel with fewer bars keeps the others' bar width
+    slots = max((len(entries) for entries in bars.values()), default=1)
     fig = Figure(figsize=(4.6 * len(domains) + 1.8, 2.6 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, len(domains), squeeze=False)
     for col, domain in enumerate(domains):
@@ -156,6 +160,7 @@ def failure_figure(
                 ax.bar(labels, np.nan_to_num(height), bottom=bottom, color=colour, width=0.7)
                 bottom += np.nan_to_num(height)
             ax.set_ylim(0, tasks)
+            ax.set_xlim(-0.5, slots - 0.5)
             ax.set_ylabel(f"tasks at {budget:g}\ntransitions")
             ax.tick_params(axis="x", labelrotation=60, labelsize=7)
             ax.grid(alpha=0.3, axis="y")

@@ -13,8 +13,9 @@ averaging in :mod:`apl.report.curves`.
 * ``ensemble_ablation``: ``main`` with each classifier that was run (appendix);
 * ``noisy_transitions``, ``noisy_labels``: ``main`` against ``main`` with noise (appendix);
 * ``covers``: Figure 4 (``fig:exploration_over_time``) from one ``main`` run's snapshots;
-* ``runs.csv``: every run's last evaluation, its evaluation time and (from a results
-  cell's summary.json, :mod:`apl.results`) its wall time.
+* ``runs.csv``: every run's last evaluation, its evaluations' time (``eval_s``) and its
+  elapsed time (``elapsed_s``: the loop's, or a results cell's summary.json ``wall_s``,
+  :mod:`apl.results`).
 
 summary.md opens with the paper's claims, each with a verdict computed from the runs
 (:mod:`apl.report.claims`), and ends with every cell's wall time.
@@ -34,6 +35,7 @@ import numpy as np
 from apl.report import claims, covers, plots, tables
 from apl.report.curves import Curve, curve, step_values, t_interval, write_csv
 from apl.report.runs import DEFAULTS, RunData, condition_order, load_runs
+from apl.results import eval_seconds
 
 #: the paper's order of domains; others follow alphabetically
 DOMAIN_ORDER = ("pickplace1d", "two_rooms", "blocks")
@@ -109,7 +111,9 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
         note = (
             "Each domain is drawn over the transitions every line reaches with all its "
             "seeds (in its title); the CSV holds every point, `n` the seeds that reach it. "
-            "Bands are clipped to what the metric can be.\n\n"
+            "Bands are clipped to what the metric can be. Query cost is read where the runs "
+            "logged it, at their evaluations: a run evaluated every k episodes rises in "
+            "steps of k episodes.\n\n"
         )
         return f"![{title}]({name}.png)\n\n{note}Data: [{name}.csv]({name}.csv)\n\n" + _finals(
             chosen, ends
@@ -276,7 +280,8 @@ def _failures(
                     means[metric] = float(mean[0])
                     rows.append([d, c, f"{budget:g}", len(members), metric, mean[0],
                                  max(low[0], 0.0), min(high[0], tasks)])  # fmt: skip
-                bars.setdefault((d, budget), []).append((f"{c} ({len(members)})", means))
+                label = f"{c} ({_plural(len(members), 'seed')})"
+                bars.setdefault((d, budget), []).append((label, means))
     fig = plots.failure_figure(bars, domains, budgets, tasks, "Failure analysis")
     report.files.append(plots.save(fig, out / "failures.png"))
     path = out / "failures.csv"
@@ -290,7 +295,7 @@ def _failures(
     return (
         "Each evaluation task ends solved, in an execution failure (a plan was found but "
         "did not reach the goal: a wrong goal predicate) or in a planning failure (no plan "
-        "within the budget); bars are means over seeds (in brackets) at 0, a quarter, half "
+        "within the budget); bars are means over the seeds in brackets, at 0, a quarter, half "
         "and all of the transitions every approach reaches.\n\n"
         "![Failure analysis](failures.png)\n\nData: [failures.csv](failures.csv)\n"
     )
@@ -311,12 +316,13 @@ def _cell_summary(run: RunData) -> dict[str, Any]:
 
 
 def _eval_s(run: RunData) -> float:
-    """The run's evaluations' time: each line's ``eval_s``, or ``wall_s`` as the loop
-    names it today (it is the evaluation's time, not the run's)."""
-    return sum(float(m.get("eval_s", m.get("wall_s")) or 0.0) for m in run.metrics)
+    """The run's evaluations' time, summed (:func:`apl.results.eval_seconds`: each line's
+    ``eval_s``, or ``wall_s``, the name older metrics.jsonl files give the evaluation's
+    time, not the run's)."""
+    return sum(eval_seconds(m) for m in run.metrics)
 
 
-def _wall_s(run: RunData) -> float | None:
+def _elapsed_s(run: RunData) -> float | None:
     """The run's elapsed time: the loop's ``elapsed_s`` where it writes one, else the
     results cell's summary.json; None for a plain run folder without either."""
     if run.final.get("elapsed_s") is not None:
@@ -329,9 +335,11 @@ def _wall_times(groups: dict[tuple[str, str], list[RunData]]) -> str:
     """Every cell's wall time (minutes), seeds in order, and the evaluations' share."""
     lines = [
         "## Wall time of every cell\n",
-        "Minutes per seed, from each results cell's summary.json (or the loop's `elapsed_s`); "
-        "`?` where neither is there. Evaluation: the minutes the evaluations took, summed.\n",
-        "| domain | condition | transitions | seed: wall min (evaluation min) |",
+        "Minutes per seed that the run took from start to end (the loop's `elapsed_s`, or "
+        "a results cell's summary.json); `?` where neither is there. In brackets, the "
+        "minutes its evaluations took, summed (each metrics line's `eval_s`; `wall_s` in "
+        "metrics written before the loop named it `eval_s`).\n",
+        "| domain | condition | transitions | seed: elapsed min (evaluation min) |",
         "|---|---|---:|---|",
     ]
     for (d, c), members in sorted(
@@ -339,7 +347,7 @@ def _wall_times(groups: dict[tuple[str, str], list[RunData]]) -> str:
     ):
         cells = []
         for r in sorted(members, key=lambda r: r.config.seed):
-            wall = _wall_s(r)
+            wall = _elapsed_s(r)
             shown = "?" if wall is None else f"{wall / 60:.1f}"
             cells.append(f"{r.config.seed}: {shown} ({_eval_s(r) / 60:.1f})")
         ends = sorted({int(r.final["transitions"]) for r in members})
@@ -388,9 +396,9 @@ def _runs_csv(runs: Sequence[RunData], out: Path, report: Report) -> str:
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["run", "domain", "condition", "seed", "evaluations", *FINAL_KEYS,
-                         "eval_s", "wall_s", "commit"])  # fmt: skip
+                         "eval_s", "elapsed_s", "commit"])  # fmt: skip
         for r in sorted(runs, key=lambda r: (_domain_order(r.domain), r.condition, r.config.seed)):
-            wall = _wall_s(r)
+            wall = _elapsed_s(r)
             writer.writerow([shown(r.path), r.domain, r.condition, r.config.seed, len(r.metrics),
                              *(r.final[k] for k in FINAL_KEYS), f"{_eval_s(r):.1f}",
                              "" if wall is None else f"{wall:.1f}",
@@ -410,5 +418,6 @@ mean ± t(0.975, n-1)·s/√n, clipped to what the metric can be (0 to the numbe
 tasks solved, at least 0 for query cost). In each domain the lines are drawn over the
 transitions every line reaches with all its seeds, the same range for every approach;
 the legend gives each line's seeds. A condition that takes no transitions (No Actions) is
-one point.
+one point. Query cost, like every metric, is known only at evaluations (metrics.jsonl has a
+line per evaluation), so between two it holds the earlier value.
 """
