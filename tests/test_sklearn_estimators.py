@@ -11,12 +11,14 @@ feature-name checks are not generated without pandas.
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from reliability_support import apl_here, fast_toml, metrics
 from sklearn.base import clone, is_classifier
 from sklearn.model_selection import GridSearchCV, cross_val_score
 from sklearn.utils.estimator_checks import parametrize_with_checks
@@ -185,3 +187,15 @@ def test_the_sklearn_prefix_takes_any_importable_estimator_class(
     for name, message in refused.items():
         with pytest.raises(PluginError, match=message):
             registry.create("classifiers", name)
+
+
+def test_apl_learn_runs_with_an_estimator_named_module_colon_class(tmp_path: Path) -> None:
+    """As a user would: ``classifier = "sklearn:MODULE:CLASS"`` in the config of apl learn."""
+    name = "sklearn:sklearn.linear_model:LogisticRegression"
+    config = fast_toml(tmp_path, f'classifier = "{name}"\n', ensemble=False)
+    run = tmp_path / "run"
+    args = ["--transitions", "3", "--tasks", "2", "--eval-every", "3", "--json"]
+    done = apl_here("learn", "--config", config, *args, "--out", run)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads((run / "config.json").read_text())["classifier"] == name
+    assert metrics(run)[-1]["transitions"] == 3
