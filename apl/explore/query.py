@@ -168,7 +168,7 @@ def bald(*, context: QueryContext) -> BaldQuery:
     the score would be 0 everywhere and nothing would ever be asked."""
     if not context.members:
         raise PluginError(
-            f"query policy 'bald' needs a classifier with ensemble members (member_proba); "
+            "query policy 'bald' needs a classifier with ensemble members (member_proba); "
             f"classifier {context.classifier!r} has none: use --classifier ensemble, or "
             "another query policy"
         )
