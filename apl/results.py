@@ -104,7 +104,9 @@ def check_same(cell: Path, config: LearnConfig) -> bool:
     path = cell / "config.json"
     if not path.is_file():
         return False
-    stored = json.loads(path.read_text())
+    # read through LearnConfig, so that a key added to the config after the cell was run
+    # (background_eval, say) counts as its default there, as it does when a run resumes
+    stored = json.loads(json.dumps(read_config(cell).to_json()))
     wanted = json.loads(json.dumps(config.to_json()))
     differ = sorted(k for k in stored.keys() | wanted.keys() if stored.get(k) != wanted.get(k))
     if differ:

@@ -11,4 +11,17 @@ import os
 
 from apl.cli.entry import HASH_SEED
 
+#: this process's own hash seed, set before it started (this module cannot change it)
+_OWN_HASH_SEED = os.environ.get("PYTHONHASHSEED")
 os.environ["PYTHONHASHSEED"] = HASH_SEED
+
+
+def pytest_report_header() -> str | None:
+    """Say so when this process hashes strings with another seed than the commands do: a
+    test comparing a run made here with one an ``apl`` command made may then differ."""
+    if _OWN_HASH_SEED == HASH_SEED:
+        return None
+    return (
+        f"warning: pytest runs without PYTHONHASHSEED={HASH_SEED} (README.md's command sets "
+        "it); in-process runs may differ from apl commands' runs"
+    )

@@ -23,9 +23,10 @@ from reliability_support import (
     one_line_error,
 )
 
+from apl.config import LearnConfig
 from apl.loop import Run, build
 from apl.registry import Registry
-from apl.results import add, cell_name, missing
+from apl.results import ResultsError, add, cell_name, check_same, missing
 
 TASKS = 3
 
@@ -186,3 +187,15 @@ def test_cell_names_keep_the_ablation_apart() -> None:
     assert cell_name(fast_config(approach="glib", label_noise=0.05)) == "glib-label-noise-0.05"
     knn = fast_config(classifier="sklearn:sklearn.neighbors.KNeighborsClassifier")
     assert cell_name(knn) == "main-sklearn_sklearn.neighbors.KNeighborsClassifier"
+
+
+def test_a_cell_run_before_a_config_key_existed_is_the_same_run(tmp_path: Path) -> None:
+    """A key added to the config later counts as its default in an older cell, as it does
+    when that run resumes; a key whose value differs still makes another run."""
+    config = LearnConfig(transitions=30)
+    stored = config.to_json()
+    del stored["background_eval"]  # the cells run before the key existed lack it
+    (tmp_path / "config.json").write_text(json.dumps(stored))
+    assert check_same(tmp_path, config)
+    with pytest.raises(ResultsError, match="transitions: 30 there, 40 now"):
+        check_same(tmp_path, LearnConfig(transitions=40))
