@@ -22,8 +22,6 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from apl.registry import BUILTINS
-
 #: approach -> (explorer, query policy); "no-explore" learns from the initial data only
 APPROACHES: dict[str, tuple[str, str]] = {
     "main": ("lookahead", "entropy"),
@@ -37,9 +35,6 @@ APPROACHES: dict[str, tuple[str, str]] = {
 }
 #: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
-#: the built-in explorers and query policies, which ``--help`` lists; any registered is taken
-EXPLORERS = tuple(BUILTINS["explorers"])
-QUERY_POLICIES = tuple(BUILTINS["query_policies"])
 #: Adam steps per sampler fit (the authors' 1,000; apl/learning/sampler_learning.py says why)
 SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)

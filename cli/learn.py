@@ -8,7 +8,7 @@ from typing import Any
 
 import typer
 
-from apl.config import APPROACHES, EXPERTS, EXPLORERS, QUERY_POLICIES, LearnConfig
+from apl.config import APPROACHES, EXPERTS, LearnConfig
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
@@ -30,12 +30,12 @@ def learn(
     domain: str = learn_option("domain", **plugin_choice("domains", "Domain to learn in")),
     approach: str = learn_option("approach", **fixed_choice(tuple(APPROACHES), "Approach")),
     explorer: str | None = learn_option(
-        "explorer", show_default="the approach's", **fixed_choice(EXPLORERS, "Explorer")
+        "explorer", show_default="the approach's", **plugin_choice("explorers", "Explorer")
     ),
     query_policy: str | None = learn_option(
         "query_policy",
         show_default="the approach's",
-        **fixed_choice(QUERY_POLICIES, "Query policy"),
+        **plugin_choice("query_policies", "Query policy"),
     ),
     classifier: str = learn_option(
         "classifier", **plugin_choice("classifiers", "Predicate classifier")

@@ -1,10 +1,10 @@
 """Options whose choices ``--help`` lists and the shell completes, and LearnConfig's defaults.
 
-An option that names a plugin (``--domain``, ``--classifier``, ``--planner``) lists the
-built-in and installed names in its help and completes those and the drop-in plugins of
-``--plugins`` folders and ``APL_PLUGIN_PATH``; it stays a free string, so a drop-in name
-is accepted and an unknown one is refused by the registry with its choices. An option
-with a fixed set of names (``--approach``, ``--explorer``, ``--query-policy``,
+An option that names a plugin (``--domain``, ``--classifier``, ``--planner``,
+``--explorer``, ``--query-policy``) lists the built-in and installed names in its help and
+completes those and the drop-in plugins of ``--plugins`` folders and ``APL_PLUGIN_PATH``;
+it stays a free string, so a drop-in name is accepted and an unknown one is refused by the
+registry with its choices. An option with a fixed set of names (``--approach``,
 ``--expert``) lists and completes the names in apl.config, which refuses the others.
 """
 

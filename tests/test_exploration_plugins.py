@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from reliability_support import apl_here, fast_toml, metrics, one_line_error
 
-from apl.config import APPROACHES, EXPLORERS, QUERY_POLICIES
+from apl.config import APPROACHES
 from apl.explore.explorers import ExplorerContext, Lookahead, Models, lookahead
 from apl.explore.query import QueryContext
 from apl.learning.dataset import LearnedInterpretation
@@ -41,8 +41,6 @@ def test_the_approaches_and_the_help_name_registered_built_ins() -> None:
     for explorer, policy in APPROACHES.values():
         assert REGISTRY.sources["explorers"][explorer] == "built-in"
         assert REGISTRY.sources["query_policies"][policy] == "built-in"
-    assert sorted(EXPLORERS) == REGISTRY.names("explorers")
-    assert sorted(QUERY_POLICIES) == REGISTRY.names("query_policies")
 
 
 # -- what the checks catch ------------------------------------------------------------------

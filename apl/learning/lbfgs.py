@@ -189,9 +189,9 @@ def minimize(
     steepest descent. A line search fails after ``max_backtracks`` trials without the
     Armijo condition, or once its step is below 1e-12 (1 + |x|_inf) in every coordinate:
     a flat region, the limit of float precision, or a minimum on a ReLU kink, where
-    every real step along the gradient raises the loss. The line search tries the unit step, then the
-    minimum of the quadratic through the loss and slope at 0 and the loss at the
-    rejected step, kept within a tenth and a half of it. A problem's first step, and its
+    every real step along the gradient raises the loss. The line search tries the unit
+    step, then the minimum of the quadratic through the loss and slope at 0 and the loss
+    at the rejected step, kept within a tenth and a half of it. A problem's first step, and its
     first after its memory was emptied, starts from min(1, 1 / |g|_1), as
     ``torch.optim.LBFGS`` does: with no curvature yet the gradient's scale is all there
     is. A curvature pair with s.y <= 1e-10 is not stored; a direction that is not
