@@ -19,8 +19,8 @@ def test_help_lists_the_choices_from_the_registry_and_the_config() -> None:
     text = apl_here("learn", "-h", env=WIDE).stdout
     for shown in (
         "main, glib, random-actions, no-actions, ask-all, ask-none, ask-randomly, no-explore",
-        "lookahead, glib, random, none",  # --explorer
-        "entropy, all, none, random",  # --query-policy
+        "glib, lookahead, none, random,",  # --explorer
+        "all, bald, entropy, none, random,",  # --query-policy
         "oracle, human",  # --expert
         "ensemble, forest, mlp, sklearn:NAME, expert:NAME",  # --classifier
         "portfolio, pyperplan, symk, up:NAME",  # --planner
