@@ -58,7 +58,7 @@ def _complete(*words: str) -> list[str]:
 
 def test_the_shell_completes_the_choices() -> None:
     assert _complete("learn", "--approach", "ask-") == ["ask-all", "ask-none", "ask-randomly"]
-    assert _complete("learn", "--query-policy", "") == ["entropy", "all", "none", "random", "bald"]
+    assert _complete("learn", "--query-policy", "") == ["all", "bald", "entropy", "none", "random"]
     assert "two_rooms" in _complete("plan", "--domain", "t")
     plugins = Path(__file__).parents[1] / "examples" / "plugins"
     assert _complete("learn", "--plugins", str(plugins), "--classifier", "k") == ["knn"]
