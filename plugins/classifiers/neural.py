@@ -382,22 +382,16 @@ class MLPEnsemble(BinaryClassifier):
         flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1)
         X64, y64, w64 = X.double(), y.double(), w
         used = (w > 0).numpy()
-        # the members' rows, kept for the batch of members the last call had: every call
-        # has the same batch until a member stops, so each is indexed out once
-        batch: dict[bytes, tuple[torch.Tensor, torch.Tensor, torch.Tensor, NDArray[Any]]] = {}
 
         def objective(
             x: NDArray[np.float64], idx: NDArray[np.int_]
         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
-            key = idx.tobytes()
-            if key not in batch:
-                batch.clear()
-                batch[key] = (X64[idx], y64[idx], w64[idx], used[idx])
-            Xb, yb, wb, usedb = batch[key]
-            rows_t, grad = _loss_and_grad(_unflatten(torch.from_numpy(x), shapes), Xb, yb, wb)
+            rows_t, grad = _loss_and_grad(
+                _unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx], w64[idx]
+            )
             rows = rows_t.numpy()
-            worst = np.where(usedb, rows, 0.0).max(axis=1)
-            return (rows * wb.numpy()).sum(axis=1), grad.numpy(), worst < self.tol
+            worst = np.where(used[idx], rows, 0.0).max(axis=1)
+            return (rows * w64[idx].numpy()).sum(axis=1), grad.numpy(), worst < self.tol
 
         with torch.no_grad():
             result = minimize(
