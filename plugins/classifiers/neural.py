@@ -51,7 +51,7 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from numbers import Integral
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
@@ -170,8 +170,16 @@ class MLPEnsemble(BinaryClassifier):
         options stop the run before any work, though the constructor, as scikit-learn
         requires of it, takes any value.
         """
-        if not isinstance(self.random_state, Integral):
-            raise ValueError(f"random_state must be an int, got {self.random_state!r}")
+        ints = ("random_state", "n_members", "max_tries", "warm_iter", "history", "batch_rows")
+        for name in (*ints, "patience", *(("max_iter",) if self.max_iter is not None else ())):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, Integral):
+                raise ValueError(f"{name} must be an int, got {value!r}")
+        numbers = ("learning_rate", "min_improvement", "tol", "fail_loss", "min_scale")
+        for name in (*numbers, *(("common_per_rare",) if self.common_per_rare is not None else ())):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, Real):
+                raise ValueError(f"{name} must be a number, got {value!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
