@@ -160,3 +160,23 @@ def test_samplers_continue_by_signature_and_survive_a_json_round_trip(
             a.sampler.distribution(seg.transition.state, seg.objects),
             b.sampler.distribution(seg.transition.state, seg.objects),
         )
+
+
+def test_lbfgs_stops_at_a_kink_instead_of_running_to_its_cap() -> None:
+    """A minimum where the gradient jumps (as at a ReLU kink) is approached, and then the
+    problem stops: no step along the gradient lowers the loss, and steps too short to
+    change x are not taken as progress (they once ran hard ensemble fits to the cap)."""
+    targets = np.array([[0.3, -1.0], [2.0, 0.5], [-0.7, 0.1]])
+    calls = []
+
+    def objective(x: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        calls.append(len(idx))
+        r = x - targets[idx]
+        loss = np.abs(r).sum(axis=1) + 0.5 * r[:, 1] ** 2
+        grad = np.sign(r) + np.stack([np.zeros(len(idx)), r[:, 1]], axis=1)
+        return loss, grad, np.zeros(len(idx), dtype=bool)
+
+    result = minimize(objective, np.zeros((3, 2)), max_iter=1000)
+    np.testing.assert_allclose(result.x, targets, atol=1e-9)
+    assert (result.iterations < 100).all()
+    assert len(calls) < 400

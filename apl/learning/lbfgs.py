@@ -29,6 +29,9 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
+#: the shortest step a line search tries, relative to 1 + |x|_inf (see minimize)
+_MIN_STEP = 1e-12
+
 #: objective(x, idx) -> (loss (a,), gradient (a, n), done (a,)) for the rows x (a, n) of
 #: problems idx (a,): the loss and its gradient at x, and whether x meets the caller's
 #: stopping rule (the ensemble's: every training row's loss below its tolerance)
@@ -56,15 +59,17 @@ def minimize(
 ) -> LbfgsResult:
     """Minimise k problems from x0 (k, n) until each meets its stopping rule or stalls.
 
-        A problem stops when ``objective`` says it is done, after ``max_iter`` accepted steps,
-        or when its line search fails twice in a row (no step along the steepest descent
-        direction lowers its loss: a flat region or the limit of float precision). The line
-        search backtracks from the unit step (to the minimum of the quadratic through the loss and
-    slope at 0 and the loss at the rejected step, within a tenth and a half of it) until the
-    Armijo condition holds; the
-        first step of a problem, or the first after its memory was reset, starts from
-        min(1, 1 / |g|_1), as ``torch.optim.LBFGS`` does, since with no curvature yet the
-        gradient's scale is all there is. A curvature pair with s·y <= 0 is not stored.
+    A problem stops when ``objective`` says it is done, after ``max_iter`` accepted steps,
+    or when its line search fails twice in a row, the second from steepest descent. A line
+    search fails after ``max_backtracks`` trials without the Armijo condition, or once its
+    next step would be below 1e-12 (1 + |x|_inf) in every coordinate: a flat region, the
+    limit of float precision, or a minimum on a ReLU kink, where every real step along the
+    gradient raises the loss. The line search backtracks from the unit step to the minimum
+    of the quadratic through the loss and slope at 0 and the loss at the rejected step,
+    kept within a tenth and a half of it. The first step of a problem, or the first after
+    its memory was reset, starts from min(1, 1 / |g|_1), as ``torch.optim.LBFGS`` does,
+    since with no curvature yet the gradient's scale is all there is. A curvature pair
+    with s·y <= 1e-10 is not stored.
     """
     k, n = x0.shape
     out_x = np.array(x0, dtype=np.float64)
@@ -106,6 +111,8 @@ def minimize(
         t = np.where(fresh, np.minimum(1.0, 1.0 / np.maximum(np.abs(grad).sum(axis=1), 1e-12)), 1.0)
         new_x, new_loss, new_grad, new_done = x.copy(), loss.copy(), grad.copy(), done.copy()
         pending = np.ones(ids.shape[0], dtype=bool)
+        step_scale = np.abs(d).max(axis=1)
+        x_scale = 1.0 + np.abs(x).max(axis=1)
         rows = np.arange(ids.shape[0])
         with np.errstate(over="ignore", invalid="ignore"):
             for _ in range(max_backtracks):
@@ -125,6 +132,13 @@ def minimize(
                 guess = -sl * tr * tr / (2.0 * np.maximum(f_bad - loss[rows] - sl * tr, 1e-30))
                 guess = np.where(np.isfinite(guess), guess, 0.5 * tr)
                 t[rows] = np.clip(guess, 0.1 * tr, 0.5 * tr)
+                # a step too short to change x in float64 fails the line search: an
+                # accepted trial would be rounding noise (at a minimum on a ReLU kink,
+                # where every real step along -g raises the loss, members used to take
+                # 1e-15 steps so accepted until the iteration cap)
+                rows = rows[t[rows] * step_scale[rows] > _MIN_STEP * x_scale[rows]]
+                if rows.size == 0:
+                    break
         moved = ~pending
         s = new_x - x
         y = new_grad - grad
