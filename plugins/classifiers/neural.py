@@ -76,6 +76,31 @@ SOLVERS = tuple(DEFAULT_MAX_ITER)
 _CHECK_EVERY = 50
 
 
+_INT, _NUMBER = (Integral, "an int"), (Real, "a number")
+#: the numeric options and the type each must have (``check_params``)
+_OPTION_TYPES: dict[str, tuple[type, str]] = {
+    **dict.fromkeys(
+        (
+            "random_state",
+            "n_members",
+            "max_tries",
+            "warm_iter",
+            "history",
+            "batch_rows",
+            "patience",
+            "max_iter",
+        ),
+        _INT,
+    ),
+    **dict.fromkeys(
+        ("learning_rate", "min_improvement", "tol", "fail_loss", "min_scale", "common_per_rare"),
+        _NUMBER,
+    ),
+}
+#: the options whose None means "the default rule" (the solver's cap, no subsampling)
+_MAY_BE_NONE = frozenset({"max_iter", "common_per_rare"})
+
+
 class MLPEnsemble(BinaryClassifier):
     """k MLPs trained together; P(true) is the mean of the members' probabilities.
 
@@ -170,16 +195,12 @@ class MLPEnsemble(BinaryClassifier):
         options stop the run before any work, though the constructor, as scikit-learn
         requires of it, takes any value.
         """
-        ints = ("random_state", "n_members", "max_tries", "warm_iter", "history", "batch_rows")
-        for name in (*ints, "patience", *(("max_iter",) if self.max_iter is not None else ())):
+        for name, (kind, what) in _OPTION_TYPES.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, Integral):
-                raise ValueError(f"{name} must be an int, got {value!r}")
-        numbers = ("learning_rate", "min_improvement", "tol", "fail_loss", "min_scale")
-        for name in (*numbers, *(("common_per_rare",) if self.common_per_rare is not None else ())):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, Real):
-                raise ValueError(f"{name} must be a number, got {value!r}")
+            if value is None and name in _MAY_BE_NONE:
+                continue
+            if isinstance(value, bool) or not isinstance(value, kind):
+                raise ValueError(f"{name} must be {what}, got {value!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
