@@ -9,7 +9,8 @@ Plugins are found three ways, and only these three:
 
 Some groups also take a prefixed name that builds a plugin from its suffix: ``up:NAME`` for
 any unified-planning engine, ``sklearn:module.Class`` for any scikit-learn classifier,
-``expert:DOMAIN`` for DOMAIN's expert interpretation in place of learned classifiers.
+``expert:DOMAIN`` for DOMAIN's expert interpretation in place of learned classifiers. A
+classifier named ``module:Class`` with no known prefix is taken as ``sklearn:module:Class``.
 
 A plugin that fails to import is reported with its error, never silently skipped: whatever
 its import raises, ``SystemExit`` and ``KeyboardInterrupt`` included, is the plugin's fault
@@ -87,6 +88,11 @@ PREFIXES: dict[str, dict[str, str]] = {
         "expert": "apl.plugins.classifiers.expert:ExpertClassifier",
     },
 }
+
+#: the prefix a ``module:Class`` name of the group falls back to when its first part is
+#: neither a prefix nor a registered name: ``--classifier mypkg.models:MyEstimator`` is
+#: ``sklearn:mypkg.models:MyEstimator``
+FALLBACK_PREFIX: dict[str, str] = {"classifiers": "sklearn"}
 
 T = TypeVar("T")
 
@@ -230,15 +236,28 @@ class Registry:
 
     def has(self, group: str, name: str) -> bool:
         """Whether ``name`` is registered in ``group`` or is a prefixed name it builds."""
-        prefix, sep, _ = name.partition(":")
+        prefix, sep, _ = self._prefixed(group, name).partition(":")
         prefixed = bool(sep) and prefix in PREFIXES.get(group, {})
         return prefixed or name in self.entries.get(group, {})
+
+    def _prefixed(self, group: str, name: str) -> str:
+        """``name``, or its group's fallback prefix put before it (see FALLBACK_PREFIX)."""
+        prefix, sep, _ = name.partition(":")
+        fallback = FALLBACK_PREFIX.get(group)
+        if (
+            sep
+            and fallback is not None
+            and prefix not in PREFIXES.get(group, {})
+            and name not in self.entries.get(group, {})
+        ):
+            return f"{fallback}:{name}"
+        return name
 
     def load(self, group: str, name: str) -> Any:
         """The class or factory registered as ``name``; a clear PluginError otherwise."""
         if group not in GROUPS:
             raise PluginError(f"unknown plugin group {group!r}; choose one of {', '.join(GROUPS)}")
-        prefix, sep, rest = name.partition(":")
+        prefix, sep, rest = self._prefixed(group, name).partition(":")
         if sep and prefix in PREFIXES.get(group, {}):
             if not rest:
                 raise PluginError(f"{KINDS[group]} name {name!r} needs a name after '{prefix}:'")

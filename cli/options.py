@@ -18,7 +18,7 @@ from typing import Any
 import typer
 
 from apl.config import LearnConfig
-from apl.registry import PREFIXES, PluginError, Registry
+from apl.registry import FALLBACK_PREFIX, PREFIXES, PluginError, Registry
 
 Completer = Callable[[typer.Context, str], list[str]]
 
@@ -30,8 +30,10 @@ def _installed() -> Registry:
 
 
 def plugin_names(group: str) -> list[str]:
-    """``group``'s built-in and installed plugin names, then its prefixed forms (``up:NAME``)."""
-    return _installed().names(group) + [f"{p}:NAME" for p in PREFIXES.get(group, {})]
+    """``group``'s built-in and installed plugin names, then its prefixed forms (``up:NAME``),
+    and ``module:Class`` where the group takes one (:data:`apl.registry.FALLBACK_PREFIX`)."""
+    prefixed = [f"{p}:NAME" for p in PREFIXES.get(group, {})]
+    return _installed().names(group) + prefixed + ["module:Class"] * (group in FALLBACK_PREFIX)
 
 
 def _complete_plugins(group: str) -> Completer:

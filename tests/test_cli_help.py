@@ -22,7 +22,7 @@ def test_help_lists_the_choices_from_the_registry_and_the_config() -> None:
         "glib, lookahead, none, random,",  # --explorer
         "all, bald, entropy, none, random,",  # --query-policy
         "oracle, human",  # --expert
-        "ensemble, forest, mlp, sklearn:NAME, expert:NAME",  # --classifier
+        "ensemble, forest, mlp, sklearn:NAME, expert:NAME, module:Class",  # --classifier
         "portfolio, pyperplan, symk, up:NAME",  # --planner
         "blocks, pickplace1d, two_rooms",  # --domain
         "or a drop-in plugin's name",

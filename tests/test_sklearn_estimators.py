@@ -168,7 +168,11 @@ def test_the_sklearn_prefix_takes_any_importable_estimator_class(
     (tmp_path / "my_estimators.py").write_text(_OWN_ESTIMATOR)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.delitem(sys.modules, "my_estimators", raising=False)
-    for name in ("sklearn:my_estimators:Centroids", "sklearn:my_estimators.Centroids"):
+    for name in (
+        "sklearn:my_estimators:Centroids",
+        "sklearn:my_estimators.Centroids",
+        "my_estimators:Centroids",  # no prefix: a classifier's module:Class is sklearn's
+    ):
         clf = classifier_factory(registry, name, spread=2.0)(5)
         assert (type(clf.plugin).__name__, clf.plugin.random_state) == ("Centroids", 5)
         assert clf.plugin.spread == 2.0 and clf.fit(*_data()).predict_proba(_data()[0]).shape == (
@@ -183,6 +187,7 @@ def test_the_sklearn_prefix_takes_any_importable_estimator_class(
         "sklearn:no_such_module:X": "cannot import it: ModuleNotFoundError",
         "sklearn:my_estimators:Nope": "my_estimators has no attribute 'Nope'",
         "sklearn:SVC": "name a class as module:Class or module.Class",
+        "no_such_module:X": "sklearn:no_such_module:X: cannot import it",
     }
     for name, message in refused.items():
         with pytest.raises(PluginError, match=message):
@@ -190,8 +195,9 @@ def test_the_sklearn_prefix_takes_any_importable_estimator_class(
 
 
 def test_apl_learn_runs_with_an_estimator_named_module_colon_class(tmp_path: Path) -> None:
-    """As a user would: ``classifier = "sklearn:MODULE:CLASS"`` in the config of apl learn."""
-    name = "sklearn:sklearn.linear_model:LogisticRegression"
+    """As a user would: ``classifier = "MODULE:CLASS"`` in the config of apl learn (the
+    ``sklearn:`` prefix left out)."""
+    name = "sklearn.linear_model:LogisticRegression"
     config = fast_toml(tmp_path, f'classifier = "{name}"\n', ensemble=False)
     run = tmp_path / "run"
     args = ["--transitions", "3", "--tasks", "2", "--eval-every", "3", "--json"]
