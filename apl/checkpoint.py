@@ -48,6 +48,9 @@ class Progress:
     done: bool = False
     #: seconds the run has worked, over all its attempts (a record, not state)
     elapsed_s: float = 0.0
+    #: [transitions, query cost] after each episode not evaluated since the last metrics
+    #: line; the next line carries them, so the query cost curve has every episode
+    query_cost_between: list[list[int]] = field(default_factory=list)
 
 
 @dataclass
@@ -162,6 +165,18 @@ def load(path: Path, domain: Domain) -> Checkpoint:
 _COUNTERS = ("episode", "transitions", "query_cost", "metrics_lines")
 
 
+def are_cost_points(value: Any) -> bool:
+    """Whether ``value`` is a list of [transitions, query cost] pairs of whole numbers >= 0
+    (``Progress.query_cost_between``, and the metrics line that carries them)."""
+
+    def whole(v: Any) -> bool:
+        return type(v) is int and v >= 0
+
+    return isinstance(value, list) and all(
+        isinstance(point, list) and len(point) == 2 and all(map(whole, point)) for point in value
+    )
+
+
 def _progress(data: Any) -> Progress:
     """The counters, refused unless each has its type and range: a resumed run acts on
     them (``metrics_lines`` decides how much of metrics.jsonl is kept)."""
@@ -182,6 +197,11 @@ def _progress(data: Any) -> Progress:
     ):
         raise CheckpointError(
             "progress.queries_per_predicate must map predicate names to whole numbers >= 0"
+        )
+    if not are_cost_points(data.get("query_cost_between", [])):
+        raise CheckpointError(
+            "progress.query_cost_between must list [transitions, query cost] pairs of whole "
+            "numbers >= 0"
         )
     if type(data.get("done", False)) is not bool:
         raise CheckpointError(f"progress.done must be true or false, got {data['done']!r}")

@@ -327,6 +327,10 @@ class Run:
             if last or self.progress.episode % self.config.eval_every == 0:
                 self._settle()  # the evaluation before, and the checkpoint that waits for it
                 self._evaluate()
+            else:  # the query cost curve gets every episode's point, not only evaluations'
+                self.progress.query_cost_between.append(
+                    [self.progress.transitions, self.progress.query_cost]
+                )
             self.progress.done = last
             self._checkpoint()
             if on_progress is not None:
@@ -395,6 +399,9 @@ class Run:
             "operators": len(learner.require_models().operators),
             "elapsed_s": round(self._elapsed(), 3),
         }
+        if self.progress.query_cost_between:  # the episodes since the last line's
+            header["query_cost_between"] = self.progress.query_cost_between
+            self.progress.query_cost_between = []
         bilevel = learner.planner(self.parts.task_planner, self.parts.bilevel)
         domain = self.parts.domain
 
@@ -545,6 +552,11 @@ def _counted_metrics(path: Path, counted: int) -> list[str]:
         for key in _METRIC_COUNTS:
             if key in data and (type(data[key]) is not int or data[key] < 0):
                 raise RunError(f"{path}:{number}: {key} must be a whole number >= 0")
+        if not ckpt.are_cost_points(data.get("query_cost_between", [])):
+            raise RunError(
+                f"{path}:{number}: query_cost_between must list [transitions, query cost] "
+                "pairs of whole numbers >= 0"
+            )
         lines.append(text.rstrip("\r\n") + "\n")  # the next line is written after it
     return lines
 

@@ -177,3 +177,34 @@ def test_every_approach_runs_and_random_actions_act(tmp_path: Path) -> None:
             assert t.next_state.allclose(domain.simulate(t.state, t.action)), approach
         counts = run.progress.queries_per_predicate
         assert sum(counts.values()) == run.progress.query_cost <= 7 * 4, approach
+
+
+def test_the_query_cost_curve_has_every_episode_and_survives_a_resume(tmp_path: Path) -> None:
+    """Evaluating every 3rd episode, each metrics line carries the (transitions, query
+    cost) of the episodes since the line before, so the report's curve steps once per
+    episode; a run stopped between two evaluations and resumed writes the same lines."""
+    import apl
+    from apl.report.runs import load_run
+
+    config = small(transitions=15, eval_every=3).to_json()
+    seen: list[tuple[int, int]] = []
+    apl.learn(config, out=tmp_path / "whole",
+              on_progress=lambda s: seen.append((s["transitions"], s["query_cost"])))  # fmt: skip
+    lines = metrics(tmp_path / "whole")
+    assert len(seen) >= 4 and len(lines) < len(seen)  # some episodes were not evaluated
+    assert any("query_cost_between" in line for line in lines)
+    xs, ys = load_run(tmp_path / "whole").series("query_cost")
+    points = [(int(x), int(y)) for x, y in zip(xs, ys, strict=True)]
+    assert points == [(0, lines[0]["query_cost"]), *seen]
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_episode_4(summary: dict[str, Any]) -> None:
+        if summary["episode"] == 4:  # between the evaluations after episodes 3 and 6
+            raise Stop
+
+    with pytest.raises(Stop):
+        apl.learn(config, out=tmp_path / "stopped", on_progress=stop_after_episode_4)
+    apl.learn(out=tmp_path / "stopped", resume=True)
+    assert metrics(tmp_path / "stopped") == lines

@@ -48,9 +48,14 @@ class RunData:
         return self.metrics[-1]
 
     def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
-        """(transitions, values of ``key``) at each evaluation."""
-        x = np.array([m["transitions"] for m in self.metrics], dtype=np.float64)
-        y = np.array([m[key] for m in self.metrics], dtype=np.float64)
+        """(transitions, values of ``key``) at each evaluation; for ``query_cost``, after
+        every episode, where the run logged the episodes between evaluations."""
+        points: list[tuple[float, float]] = []
+        for m in self.metrics:
+            if key == "query_cost":
+                points += [(t, cost) for t, cost in m.get("query_cost_between", [])]
+            points.append((m["transitions"], m[key]))
+        x, y = np.array(points, dtype=np.float64).reshape(-1, 2).T
         return x, y
 
     def predicates(self) -> list[str]:
