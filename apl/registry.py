@@ -68,6 +68,7 @@ BUILTINS: dict[str, dict[str, str]] = {
     "explorers": {
         "lookahead": "apl.explore.explorers:lookahead",
         "glib": "apl.explore.explorers:glib",
+        "hybrid": "apl.explore.explorers:hybrid",
         "random": "apl.explore.explorers:random_actions",
         "none": "apl.explore.explorers:no_actions",
     },

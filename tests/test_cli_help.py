@@ -19,7 +19,7 @@ def test_help_lists_the_choices_from_the_registry_and_the_config() -> None:
     text = apl_here("learn", "-h", env=WIDE).stdout
     for shown in (
         "main, glib, random-actions, no-actions, ask-all, ask-none, ask-randomly, no-explore",
-        "glib, lookahead, none, random,",  # --explorer
+        "glib, hybrid, lookahead, none, random,",  # --explorer
         "all, bald, entropy, none, random,",  # --query-policy
         "oracle, human",  # --expert
         "ensemble, forest, mlp, sklearn:NAME, expert:NAME, module:Class",  # --classifier

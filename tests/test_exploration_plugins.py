@@ -184,7 +184,7 @@ def test_an_unknown_or_malformed_explorer_is_refused_in_one_line(
     folder: Path, tmp_path: Path
 ) -> None:
     error = one_line_error(apl_here("learn", "--explorer", "greedy", "--out", tmp_path / "a"))
-    assert "unknown explorer 'greedy'; choose one of glib, lookahead, none, random" in error
+    assert "unknown explorer 'greedy'; choose one of glib, hybrid, lookahead, none, random" in error
     (folder / "hollow.py").write_text(
         "import apl.registry\n\n\n@apl.registry.plugin('query_policies', 'hollow')\n"
         "def hollow(*, context):\n    return 42\n"

@@ -103,7 +103,7 @@ OUT_OF_RANGE: list[tuple[str, Any, str]] = [
         "eval_every", "eval_tasks", "demos", "n_abstract", "n_samples", "max_trajs",
         "max_horizon", "glib_goals", "min_operator_data", "sampler_iterations")],
     ("approach", "mian", "unknown approach 'mian'; choose one of main, glib"),
-    ("explorer", "greedy", "unknown explorer 'greedy'; choose one of glib, lookahead"),
+    ("explorer", "greedy", "unknown explorer 'greedy'; choose one of glib, hybrid"),
     ("query_policy", "greedy", "unknown query policy 'greedy'; choose one of all, bald"),
     ("expert", "robot", "unknown expert 'robot'; choose one of oracle, human"),
     ("domain", "../elsewhere", "domain name '../elsewhere' cannot name a folder"),

@@ -13,6 +13,9 @@
 * ``glib`` (GLIB-L1): babble ``n_goals`` goals of one ground atom that does not hold now,
   most novel first (fewest positive labels of its predicate), plan to each with the learned
   models and execute the first plan found; a random action when none is found.
+* ``hybrid`` (the future work the paper's results name): GLIB's plan to a babbled goal, then
+  lookahead from the state that plan reached, then a new goal, and so on; lookahead at
+  once when no goal plan is found, a random action when neither finds one.
 * ``random``: a uniformly random action (controller, objects, parameters).
 * ``none``: no action; the episode ends after the initial state's query.
 
@@ -240,6 +243,48 @@ class Glib(_PlanFollower):
         return []
 
 
+class Hybrid(_PlanFollower):
+    """GLIB to get somewhere new, lookahead to find what is uncertain once there.
+
+    The paper suspects the two explorers are good at different things: GLIB plans to goals
+    that are many actions away (Two Rooms, where the informative states are rooms apart),
+    which lookahead's short random futures rarely reach; but a goal is a discrete atom, so
+    GLIB cannot seek the low-level states that teach the most (a block partly over a
+    target), which is what lookahead's entropy scoring does. So each time a plan is needed,
+    this explorer alternates: first it plans, as ``glib`` does (same babbled goals, novelty
+    order and planner), to a goal that does not hold now; once that plan's actions are used
+    up, it samples lookahead trajectories from the state the plan actually reached and
+    executes the one of highest entropy; then a new goal. Lookahead plans from the state
+    reached, not from the end the plan predicts, because the learned models that made the
+    plan may be wrong about where it leads. When no goal plan is found, lookahead plans at
+    once from the current state rather than a random action being spent; when neither has a
+    plan, the action is random (``_PlanFollower``).
+
+    The two explorers are used for their ``plan`` alone, which depends only on the state,
+    models and generator it is given, so their queues stay unused and this explorer's
+    only memory is which of them planned last, reset by ``start``.
+    """
+
+    def __init__(self, controllers: Sequence[Controller], glib: Glib, lookahead: Lookahead) -> None:
+        super().__init__(controllers)
+        self.glib = glib
+        self.lookahead = lookahead
+        self.followed_goal = False  # whether the plan just used up was GLIB's
+
+    def start(self, state: State, models: Models, rng: np.random.Generator) -> None:
+        super().start(state, models, rng)
+        self.followed_goal = False
+
+    def plan(self, state: State, models: Models, rng: np.random.Generator) -> list[Action]:
+        if not self.followed_goal:
+            actions = self.glib.plan(state, models, rng)
+            if actions:
+                self.followed_goal = True
+                return actions
+        self.followed_goal = False
+        return self.lookahead.plan(state, models, rng)
+
+
 def lookahead(*, context: ExplorerContext) -> Lookahead:
     """The paper's explorer, with the config's ``max_trajs`` and ``max_horizon``."""
     config = context.config
@@ -249,6 +294,13 @@ def lookahead(*, context: ExplorerContext) -> Lookahead:
 def glib(*, context: ExplorerContext) -> Glib:
     """GLIB-L1 with the config's ``glib_goals``, planning with the context's planner."""
     return Glib(context.controllers, context.make_planner, context.config.glib_goals)
+
+
+def hybrid(*, context: ExplorerContext) -> Hybrid:
+    """GLIB's goal plans, then lookahead from where they lead, each built as its factory
+    builds it, so ``glib_goals``, ``glib_timeout``, ``max_trajs`` and ``max_horizon`` mean
+    here what they mean there."""
+    return Hybrid(context.controllers, glib(context=context), lookahead(context=context))
 
 
 def random_actions(*, context: ExplorerContext) -> RandomActions:
