@@ -15,9 +15,7 @@ checkpoint, as ``apl plan --run`` does, and plans or evaluates with them::
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,41 +27,17 @@ from apl.config import LearnConfig
 from apl.domain import Domain
 from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
 from apl.learning.dataset import LearnedAtomClassifier
-from apl.loop import Run, build, build_run, learned_planner, read_config, run_log
+from apl.loop import learned_planner, open_run, read_config
 from apl.operators import Operator
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner, BilevelResult
 from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
-from apl.runlock import own
+from apl.rundir import RunDir
 from apl.structs import GroundAtom, State, Task
 
 __all__ = ["LearnedRun", "learn", "load_run", "open_run"]
 
 PathLike = str | Path
-
-
-@contextmanager
-def open_run(run_dir: Path, registry: Registry, config: LearnConfig | None) -> Iterator[Run]:
-    """The run in ``run_dir``, started from ``config``, or with ``config`` None continued
-    from its checkpoint as its config.json says (one stopped before its first checkpoint
-    starts again). Inside the block the folder is owned (:mod:`apl.runlock`) and apl's log
-    goes to ``RUN/log.txt``; the domain is closed after it. Every plugin is built before
-    anything is written. ``apl learn`` and :func:`learn` both run through here."""
-    resume = config is None
-    if config is None:
-        config, parts = build_run(run_dir, registry)
-    else:
-        parts = build(config, registry, run_dir)
-    try:
-        with own(run_dir), run_log(run_dir):
-            run = Run(config, run_dir, parts)
-            if resume and (run_dir / "checkpoint.json").exists():
-                run.resume()
-            else:
-                run.start()
-            yield run
-    finally:
-        parts.domain.close()
 
 
 def learn(
@@ -154,8 +128,7 @@ class LearnedRun:
     @property
     def metrics(self) -> list[dict[str, Any]]:
         """The run's ``metrics.jsonl``: one dict per evaluation."""
-        lines = (self.path / "metrics.jsonl").read_text().splitlines()
-        return [json.loads(line) for line in lines if line.strip()]
+        return RunDir(self.path).read_metrics()
 
     def abstract(self, state: State) -> frozenset[GroundAtom]:
         """The ground atoms the learned classifiers say hold in ``state``."""

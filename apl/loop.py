@@ -51,6 +51,8 @@ from apl.pddl.reader import read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
 from apl.registry import KINDS, PluginError, Registry
+from apl.rundir import RunDir
+from apl.runlock import own
 from apl.snapshots import save_snapshot
 from apl.structs import GroundAtom, State
 
@@ -77,7 +79,6 @@ class Parts:
 
 
 #: where a run records the folders its drop-in plugins came from, for --resume and plan --run
-PLUGINS_FILE = "plugins.json"
 
 ProgressHook = Callable[[dict[str, Any]], None]
 
@@ -181,7 +182,7 @@ def _plugins_named(config: LearnConfig) -> list[tuple[str, str]]:
 def _load_recorded_plugins(config: LearnConfig, registry: Registry, run_dir: Path) -> None:
     """Load the plugin folders ``RUN/plugins.json`` records, when a plugin the config
     names is not found in the folders given now (which win: they may hold a fixed one)."""
-    path = run_dir / PLUGINS_FILE
+    path = RunDir(run_dir).plugins
     if not path.exists() or all(registry.has(g, n) for g, n in _plugins_named(config)):
         return
     try:
@@ -206,6 +207,7 @@ class Run:
     def __init__(self, config: LearnConfig, run_dir: Path, parts: Parts) -> None:
         self.config = config
         self.dir = run_dir
+        self.files = RunDir(run_dir)
         self.parts = parts
         self.progress = ckpt.Progress()
         self.last_eval: dict[str, Any] = {}
@@ -231,13 +233,13 @@ class Run:
 
     def start(self) -> None:
         """Initialise from demonstrations and the expert's first examples, then evaluate."""
-        if (self.dir / "checkpoint.json").exists():
+        if self.files.checkpoint.exists():
             raise RunError(f"{self.dir} already holds a run; resume it with --resume {self.dir}")
         remove_temporaries(self.dir)  # left by an attempt killed before its first checkpoint
-        (self.dir / "metrics.jsonl").unlink(missing_ok=True)  # and so may a metrics line
-        atomic_write_json(self.dir / "config.json", self.config.to_json())
+        self.files.metrics.unlink(missing_ok=True)  # and so may a metrics line
+        atomic_write_json(self.files.config, self.config.to_json())
         if self.parts.plugin_folders:
-            atomic_write_json(self.dir / PLUGINS_FILE, {"folders": self.parts.plugin_folders})
+            atomic_write_json(self.files.plugins, {"folders": self.parts.plugin_folders})
         learner = self.parts.learner
         domain = self.parts.domain
         learner.transitions.extend(demonstrations(domain, self.config.demos, self.config.seed))
@@ -262,13 +264,13 @@ class Run:
 
     def load(self) -> None:
         """Load the checkpoint and rebuild the models it implies; writes nothing."""
-        path = self.dir / "checkpoint.json"
+        path = self.files.checkpoint
         if not path.exists():
             raise RunError(f"{self.dir} has no checkpoint.json; start the run without --resume")
         data = ckpt.load(path, self.parts.domain)
         if data.config_sha256 not in (None, ckpt.config_digest(self.config.to_json())):
             raise RunError(
-                f"{self.dir / 'config.json'}: not the config {path} was made with (it was "
+                f"{self.files.config}: not the config {path} was made with (it was "
                 "changed since); restore it, or start a new run with the config you want"
             )
         self.progress = data.progress
@@ -295,7 +297,7 @@ class Run:
         """Continue from the checkpoint: load it, and drop metrics written after it."""
         self.load()
         remove_temporaries(self.dir)  # writes the stopped process never finished
-        path = self.dir / "metrics.jsonl"
+        path = self.files.metrics
         lines = _counted_metrics(path, self.progress.metrics_lines)
         if lines:
             self.last_eval = json.loads(lines[-1])
@@ -438,7 +440,7 @@ class Run:
                 raise RunError(f"evaluation at episode {header['episode']} failed: {err}") from None
             self._write_metrics(header, result, index)
         if self._deferred is not None:
-            atomic_write_text(self.dir / "checkpoint.json", self._deferred)
+            atomic_write_text(self.files.checkpoint, self._deferred)
             self._deferred = None
 
     def _write_metrics(self, header: dict[str, Any], result: dict[str, Any], index: int) -> None:
@@ -462,7 +464,7 @@ class Run:
                     "episode %d, test task %d: %s failure: %s",
                     header["episode"], outcome["index"], outcome["failure"], outcome["reason"],
                 )  # fmt: skip
-        path = self.dir / "metrics.jsonl"
+        path = self.files.metrics
         # only the lines before this one's place: a process killed between writing a line
         # and its checkpoint leaves one more, which the next attempt must not keep
         lines = path.read_text().splitlines(keepends=True) if path.exists() else []
@@ -473,12 +475,10 @@ class Run:
     def _write_learned(self) -> None:
         learner = self.parts.learner
         bilevel = learner.planner(self.parts.task_planner, self.parts.bilevel)
-        atomic_write_text(self.dir / "learned" / "domain.pddl", bilevel.domain_text)
+        atomic_write_text(self.files.learned_domain, bilevel.domain_text)
         for i, task in enumerate(self.test_tasks):
             name = f"task{i:03d}"
-            atomic_write_text(
-                self.dir / "learned" / "problems" / f"{name}.pddl", bilevel.problem_text(task, name)
-            )
+            atomic_write_text(self.files.problem(name), bilevel.problem_text(task, name))
         save_snapshot(self.dir, self.progress.episode, learner.require_models(), self.parts.domain)
 
     def _checkpoint(self) -> None:
@@ -509,7 +509,7 @@ class Run:
         if self._pending is not None:
             self._deferred = text
         else:
-            atomic_write_text(self.dir / "checkpoint.json", text)
+            atomic_write_text(self.files.checkpoint, text)
 
     def summary(self) -> dict[str, Any]:
         last = self.last_eval
@@ -571,7 +571,7 @@ def run_log(run_dir: Path) -> Iterator[None]:
     record for people, not state: nothing reads it back, and it is not written atomically.
     """
     run_dir.mkdir(parents=True, exist_ok=True)
-    to_file = logging.FileHandler(run_dir / "log.txt", encoding="utf-8")
+    to_file = logging.FileHandler(RunDir(run_dir).log, encoding="utf-8")
     to_file.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     to_stderr = logging.StreamHandler()
     to_stderr.setLevel(logging.WARNING)
@@ -591,8 +591,32 @@ def run_log(run_dir: Path) -> Iterator[None]:
         to_file.close()
 
 
+@contextmanager
+def open_run(run_dir: Path, registry: Registry, config: LearnConfig | None) -> Iterator[Run]:
+    """The run in ``run_dir``, started from ``config``, or with ``config`` None continued
+    from its checkpoint as its config.json says (one stopped before its first checkpoint
+    starts again). Inside the block the folder is owned (:mod:`apl.runlock`) and apl's log
+    goes to ``RUN/log.txt``; the domain is closed after it. Every plugin is built before
+    anything is written. ``apl learn``, :func:`apl.learn` and each sweep cell run through here."""
+    resume = config is None
+    if config is None:
+        config, parts = build_run(run_dir, registry)
+    else:
+        parts = build(config, registry, run_dir)
+    try:
+        with own(run_dir), run_log(run_dir):
+            run = Run(config, run_dir, parts)
+            if resume and RunDir(run_dir).checkpoint.exists():
+                run.resume()
+            else:
+                run.start()
+            yield run
+    finally:
+        parts.domain.close()
+
+
 def read_config(run_dir: Path) -> LearnConfig:
-    path = run_dir / "config.json"
+    path = RunDir(run_dir).config
     if not path.exists():
         raise RunError(f"{run_dir} is not a run directory (no config.json)")
     try:
@@ -604,6 +628,18 @@ def read_config(run_dir: Path) -> LearnConfig:
     if not isinstance(data, dict):
         raise RunError(f"{path}: expected a JSON object of settings, got {type(data).__name__}")
     return LearnConfig.from_mapping(data, source=str(path))
+
+
+def config_changes(run_dir: Path, config: LearnConfig) -> list[str]:
+    """How the run in ``run_dir`` was configured otherwise than ``config``, one
+    "key: there, now" entry per key (empty when the same), for the sweep and the results
+    folder, which refuse to mix two configs in one cell. The stored config is read through
+    LearnConfig, so a key added after the run was made counts as its default there, as it
+    does when the run resumes."""
+    stored = json.loads(json.dumps(read_config(run_dir).to_json()))
+    wanted = json.loads(json.dumps(config.to_json()))
+    differ = sorted(k for k in stored.keys() | wanted.keys() if stored.get(k) != wanted.get(k))
+    return [f"{k}: {stored.get(k)!r} there, {wanted.get(k)!r} now" for k in differ]
 
 
 def build_run(run_dir: Path, registry: Registry) -> tuple[LearnConfig, Parts]:

@@ -37,11 +37,13 @@ import numpy as np
 
 from apl.config import LearnConfig
 from apl.io import atomic_write_json
-from apl.loop import read_config
+from apl.loop import config_changes, read_config
+from apl.rundir import RunDir
 
 DEFAULTS = LearnConfig()
 #: the files of a finished run that a results cell keeps (snapshots and summary aside)
-KEPT = ("config.json", "metrics.jsonl", "learned/domain.pddl")
+_LAYOUT = RunDir(Path())
+KEPT = tuple(str(p) for p in (_LAYOUT.config, _LAYOUT.metrics, _LAYOUT.learned_domain))
 _LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) ")
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 
@@ -78,10 +80,11 @@ def missing(run_dir: Path) -> list[str]:
     if not run_dir.is_dir():
         return [f"the folder {run_dir}"]
     lacking = [name for name in KEPT if not (run_dir / name).is_file()]
-    metrics = run_dir / "metrics.jsonl"
+    files = RunDir(run_dir)
+    metrics = files.metrics
     if metrics.is_file() and not metrics.read_text().strip():
         lacking.append("an evaluation in metrics.jsonl")
-    checkpoint = run_dir / "checkpoint.json"
+    checkpoint = files.checkpoint
     if not checkpoint.is_file():
         lacking.append("checkpoint.json")
     else:
@@ -101,18 +104,12 @@ def check_same(cell: Path, config: LearnConfig) -> bool:
     A results cell with another config (another budget, say) is not silently kept or
     replaced: it would mix two experiments in one line of the figures.
     """
-    path = cell / "config.json"
-    if not path.is_file():
+    if not RunDir(cell).config.is_file():
         return False
-    # read through LearnConfig, so that a key added to the config after the cell was run
-    # (background_eval, say) counts as its default there, as it does when a run resumes
-    stored = json.loads(json.dumps(read_config(cell).to_json()))
-    wanted = json.loads(json.dumps(config.to_json()))
-    differ = sorted(k for k in stored.keys() | wanted.keys() if stored.get(k) != wanted.get(k))
-    if differ:
-        changes = ", ".join(f"{k}: {stored.get(k)!r} there, {wanted.get(k)!r} now" for k in differ)
+    changes = config_changes(cell, config)
+    if changes:
         raise ResultsError(
-            f"{cell} holds a run with another config ({changes}); remove that cell "
+            f"{cell} holds a run with another config ({', '.join(changes)}); remove that cell "
             "(git rm -r) or use its config"
         )
     return True
@@ -138,9 +135,10 @@ def add(run_dir: Path, results: Path, replace: bool = False) -> Path:
             (staging / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(run_dir / name, staging / name)
         if cell_name(config) == "main":  # the Covers figure reads main's snapshots only
-            for snap in sorted((run_dir / "snapshots").glob("*_ep*.npz")):
-                (staging / "snapshots").mkdir(exist_ok=True)
-                (staging / "snapshots" / snap.name).write_bytes(compact_snapshot(snap))
+            kept = RunDir(staging).snapshots
+            for snap in RunDir(run_dir).snapshot_files():
+                kept.mkdir(exist_ok=True)
+                (kept / snap.name).write_bytes(compact_snapshot(snap))
         atomic_write_json(staging / "summary.json", summary(run_dir, config))
         if cell.exists():
             shutil.rmtree(cell)
@@ -175,7 +173,7 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
     was stopped. ``eval_s`` is the evaluations' time, summed (each line's ``eval_s``, or
     ``wall_s``, the name the loop gives it today).
     """
-    metrics = read_metrics(run_dir)
+    metrics = RunDir(run_dir).read_metrics()
     final = metrics[-1]
     wall, source = run_wall_s(run_dir, metrics)
     commit, dirty = build_commit()
@@ -200,11 +198,6 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
     }
 
 
-def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
-    lines = (run_dir / "metrics.jsonl").read_text().splitlines()
-    return [json.loads(line) for line in lines if line.strip()]
-
-
 def eval_seconds(line: dict[str, Any]) -> float:
     """One evaluation's time: ``eval_s`` when the loop writes it, else today's ``wall_s``."""
     value = line.get("eval_s", line.get("wall_s"))
@@ -215,14 +208,15 @@ def run_wall_s(run_dir: Path, metrics: list[dict[str, Any]]) -> tuple[float | No
     """The run's elapsed seconds and where they come from (see :func:`summary`)."""
     if metrics and metrics[-1].get("elapsed_s") is not None:
         return float(metrics[-1]["elapsed_s"]), "metrics elapsed_s"
-    log = run_dir / "log.txt"
+    files = RunDir(run_dir)
+    log = files.log
     if log.is_file():
         times = [m.group(1) for m in map(_LOG_TIME.match, log.read_text().splitlines()) if m]
         if len(times) >= 2:
             fmt = "%Y-%m-%d %H:%M:%S,%f"
             span = datetime.strptime(times[-1], fmt) - datetime.strptime(times[0], fmt)
             return span.total_seconds(), "log.txt span"
-    start, end = run_dir / "config.json", run_dir / "checkpoint.json"
+    start, end = files.config, files.checkpoint
     if start.is_file() and end.is_file():
         return end.stat().st_mtime - start.stat().st_mtime, "file times"
     return None, "unknown"

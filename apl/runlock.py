@@ -20,9 +20,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-LOCK = ".apl.lock"
+from apl.rundir import RunDir
+
 #: what a run folder holds before its config.json is written (the lock and the log)
-_EARLY = {LOCK, "log.txt"}
+_EARLY = {RunDir(Path()).lock.name, RunDir(Path()).log.name}
 
 
 class RunLockError(ValueError):
@@ -34,7 +35,7 @@ def own(run_dir: Path) -> Iterator[None]:
     """Hold ``run_dir``'s lock inside the block; refuse a folder that is not an apl run."""
     if run_dir.exists() and not run_dir.is_dir():
         raise RunLockError(f"{run_dir} is a file, not a run folder; give another --out")
-    if run_dir.is_dir() and not (run_dir / "config.json").exists():
+    if run_dir.is_dir() and not RunDir(run_dir).config.exists():
         foreign = sorted(p.name for p in run_dir.iterdir() if p.name not in _EARLY)
         if foreign:
             raise RunLockError(
@@ -42,7 +43,7 @@ def own(run_dir: Path) -> Iterator[None]:
                 f"{', ...' if len(foreign) > 3 else ''}); give an empty or new folder as --out"
             )
     run_dir.mkdir(parents=True, exist_ok=True)
-    fd = os.open(run_dir / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(RunDir(run_dir).lock, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

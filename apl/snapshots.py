@@ -42,6 +42,7 @@ from apl.domain import Domain
 from apl.explore.explorers import Models
 from apl.io import atomic_write_bytes
 from apl.learning.dataset import binary_entropy, relational_features
+from apl.rundir import RunDir
 from apl.structs import GroundAtom, Predicate, State
 
 POSE = "pose"
@@ -62,10 +63,6 @@ def pose_predicates(predicates: tuple[Predicate, ...]) -> list[Predicate]:
     return [p for p in predicates if p.arity == 2 and all(POSE in t.feature_names for t in p.types)]
 
 
-def snapshot_path(run_dir: Path, predicate: str, episode: int) -> Path:
-    return run_dir / "snapshots" / f"{predicate}_ep{episode:04d}.npz"
-
-
 def save_snapshot(run_dir: Path, episode: int, learner_models: Models, domain: Domain) -> None:
     """Write the grid snapshot of every pose predicate, if ``episode`` is on the schedule."""
     if not scheduled(episode):
@@ -74,7 +71,7 @@ def save_snapshot(run_dir: Path, episode: int, learner_models: Models, domain: D
         arrays = _grid(predicate, learner_models, domain, RESOLUTION)
         buffer = io.BytesIO()
         np.savez_compressed(buffer, episode=np.array(episode), **arrays)
-        atomic_write_bytes(snapshot_path(run_dir, predicate.name, episode), buffer.getvalue())
+        atomic_write_bytes(RunDir(run_dir).snapshot(predicate.name, episode), buffer.getvalue())
 
 
 def _grid(predicate: Predicate, models: Models, domain: Domain, resolution: int) -> dict[str, Any]:

@@ -30,7 +30,6 @@ stopped half-way keeps every cell it finished.
 
 from __future__ import annotations
 
-import json
 import re
 import time
 import traceback
@@ -45,10 +44,10 @@ from distributed import Client, Future, get_worker
 
 from apl.config import APPROACHES, LearnConfig
 from apl.io import atomic_write_json
-from apl.loop import Run, build, run_log
+from apl.loop import config_changes, open_run
 from apl.registry import Registry
 from apl.results import ResultsError, add, cell_path, check_same
-from apl.runlock import own
+from apl.rundir import RunDir
 
 TOPIC = "apl-sweep"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -148,16 +147,12 @@ def expand(
 
 
 def _check_existing(cell: Cell) -> None:
-    path = cell.run_dir / "config.json"
-    if not path.exists():
+    if not RunDir(cell.run_dir).config.exists():
         return
-    stored = json.loads(path.read_text())
-    wanted = json.loads(json.dumps(cell.config.to_json()))
-    differ = sorted(k for k in stored.keys() | wanted.keys() if stored.get(k) != wanted.get(k))
-    if differ:
-        changes = ", ".join(f"{k}: {stored.get(k)!r} there, {wanted.get(k)!r} now" for k in differ)
+    changes = config_changes(cell.run_dir, cell.config)
+    if changes:
         raise SweepError(
-            f"{cell.run_dir} holds a run with another config ({changes}); "
+            f"{cell.run_dir} holds a run with another config ({', '.join(changes)}); "
             "sweep into another --out or remove that run"
         )
 
@@ -202,27 +197,16 @@ def _run(
     plugin_dirs: Sequence[str],
     notify: Callable[[dict[str, Any]], None],
 ) -> str:
-    done = checkpoint_done(path)
+    done = RunDir(path).done()
     if done:
         return "skipped"
     notify({"episode": 0, "transitions": 0})  # running from now: building and training
-    with own(path), run_log(path):
-        parts = build(config, Registry.discover(plugin_dirs), path)
-        try:
-            run = Run(config, path, parts)
-            if done is None:
-                # an attempt killed before its first checkpoint may have left line 0 behind
-                (path / "metrics.jsonl").unlink(missing_ok=True)
-                run.start()
-                action = "started"
-            else:
-                run.resume()
-                action = "resumed"
-            notify(run.summary())
-            run.explore(on_progress=notify)
-        finally:
-            parts.domain.close()
-    return action
+    # a stopped attempt resumes as its config.json says (_check_existing made sure that
+    # is this cell's config); one without a checkpoint starts again
+    with open_run(path, Registry.discover(plugin_dirs), config if done is None else None) as run:
+        notify(run.summary())
+        run.explore(on_progress=notify)
+    return "started" if done is None else "resumed"
 
 
 def _notifier(run_dir: str) -> Callable[[dict[str, Any]], None]:
@@ -257,18 +241,9 @@ def _notifier(run_dir: str) -> Callable[[dict[str, Any]], None]:
     return notify
 
 
-def checkpoint_done(run_dir: Path) -> bool | None:
-    """The checkpoint's done flag; None when the directory has no checkpoint."""
-    path = run_dir / "checkpoint.json"
-    if not path.exists():
-        return None
-    return bool(json.loads(path.read_text())["progress"]["done"])
-
-
 def last_metrics(run_dir: Path) -> dict[str, Any] | None:
-    path = run_dir / "metrics.jsonl"
-    lines = path.read_text().splitlines() if path.exists() else []
-    return json.loads(lines[-1]) if lines else None
+    lines = RunDir(run_dir).read_metrics()
+    return lines[-1] if lines else None
 
 
 # -- in the client -----------------------------------------------------------------------

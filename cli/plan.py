@@ -14,6 +14,7 @@ from apl.io import atomic_write_json, atomic_write_text
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
+from apl.rundir import RunDir
 from apl.structs import Task
 
 from .app import app
@@ -172,7 +173,7 @@ def pddl(
     if oracle == (run is not None):
         fail("give exactly one of --oracle (reference operators) or --run RUN (learned ones)")
     if run is not None:
-        learned = run / "learned" / "domain.pddl"
+        learned = RunDir(run).learned_domain
         if not learned.is_file():
             fail(f"{learned} is missing: {run} is not a learning run that has trained yet")
         typer.echo(learned.read_text(encoding="utf-8"), nl=False)

@@ -40,7 +40,7 @@ from apl import checkpoint as ckpt
 from apl.domains.pickplace1d import PickPlace1D
 from apl.loop import Run, build
 from apl.registry import Registry
-from apl.runlock import LOCK
+from apl.rundir import RunDir
 
 #: the seed of the kill moments, so a failure can be replayed
 SEED = 8
@@ -52,7 +52,7 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
     Snapshots are compared by their arrays: a zip archive records its write time.
     """
     out: dict[str, bytes | dict[str, np.ndarray]] = {}
-    for path in sorted(p for p in run_dir.rglob("*") if p.is_file() and p.name != LOCK):
+    for path in sorted(p for p in run_dir.rglob("*") if p.is_file() and p != RunDir(run_dir).lock):
         name = str(path.relative_to(run_dir))  # the lock file: who owns it, not what ran
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as data:

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from reliability_support import APL, FAST_ARGS, apl, fast_toml, metrics, one_line_error
 
-from apl.runlock import LOCK, RunLockError, own
+from apl.rundir import RunDir
+from apl.runlock import RunLockError, own
 
 
 def test_a_second_writer_is_refused_and_the_first_run_is_whole(tmp_path: Path) -> None:
@@ -56,7 +57,7 @@ def test_the_lock_is_exclusive_within_one_process_too(tmp_path: Path) -> None:
     process are refused as well (flock locks open files, not processes)."""
     run = tmp_path / "run"
     with own(run):
-        assert (run / LOCK).read_text().strip().isdigit()
+        assert RunDir(run).lock.read_text().strip().isdigit()
         try:
             with own(run):
                 raise AssertionError("a second owner was let in")

@@ -357,6 +357,10 @@ def test_grid_names_and_seeds_are_checked(tiny_config: Path, tmp_path: Path) -> 
     cell.run_dir.mkdir(parents=True)
     (cell.run_dir / "config.json").write_text(json.dumps(cell.config.to_json()))
     assert expand(["pickplace1d"], ["main"], [0], base, tmp_path) == [cell]
+    older = cell.config.to_json()
+    del older["background_eval"]  # a run made before the key existed: its default holds
+    (cell.run_dir / "config.json").write_text(json.dumps(older))
+    assert expand(["pickplace1d"], ["main"], [0], base, tmp_path) == [cell]
     with pytest.raises(SweepError, match="transitions: 12 there, 30 now"):
         expand(["pickplace1d"], ["main"], [0], {**base, "transitions": 30}, tmp_path)
     with pytest.raises(SweepError, match="unknown approach"):

@@ -24,6 +24,7 @@ from matplotlib.lines import Line2D
 
 from apl.learning.dataset import binary_entropy
 from apl.report.runs import RunData
+from apl.rundir import RunDir
 
 POSITIVE, NEGATIVE = "#2ca02c", "#d62728"
 
@@ -31,7 +32,7 @@ POSITIVE, NEGATIVE = "#2ca02c", "#d62728"
 def snapshot_files(run: RunData) -> dict[str, list[Path]]:
     """Predicate name -> its snapshot files, in episode order."""
     found: dict[str, list[Path]] = {}
-    for path in sorted((run.path / "snapshots").glob("*_ep*.npz")):
+    for path in RunDir(run.path).snapshot_files():
         found.setdefault(path.stem.rpartition("_ep")[0], []).append(path)
     return found
 

@@ -11,7 +11,6 @@ of the condition: runs that differ only in those are averaged together.
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ import numpy as np
 
 from apl.config import APPROACHES, LearnConfig
 from apl.loop import read_config
+from apl.rundir import RunDir
 
 DEFAULTS = LearnConfig()
 _PREDICATE_LINE = re.compile(r"^\s*\(([A-Za-z][A-Za-z0-9_]*)[\s)]")
@@ -60,7 +60,7 @@ class RunData:
 
     def predicates(self) -> list[str]:
         """The domain's predicates, from the learned PDDL domain the run wrote."""
-        path = self.path / "learned" / "domain.pddl"
+        path = RunDir(self.path).learned_domain
         text = path.read_text() if path.exists() else ""
         block = text.partition("(:predicates")[2].partition("\n  )")[0]
         found = [m.group(1) for m in map(_PREDICATE_LINE.match, block.splitlines()) if m]
@@ -92,16 +92,16 @@ def find_runs(paths: Iterable[Path]) -> list[Path]:
     for root in paths:
         if not root.exists():
             raise FileNotFoundError(f"{root} does not exist")
-        for metrics in [root / "metrics.jsonl", *root.rglob("metrics.jsonl")]:
-            if metrics.is_file() and (metrics.parent / "config.json").is_file():
+        name = RunDir(root).metrics.name
+        for metrics in [root / name, *root.rglob(name)]:
+            if metrics.is_file() and RunDir(metrics.parent).config.is_file():
                 found.add(metrics.parent.resolve())
     return sorted(found)
 
 
 def load_run(path: Path) -> RunData | None:
     """The run in ``path``; None when it has no evaluation yet."""
-    lines = (path / "metrics.jsonl").read_text().splitlines()
-    metrics = tuple(json.loads(line) for line in lines if line.strip())
+    metrics = tuple(RunDir(path).read_metrics())
     if not metrics:
         return None
     return RunData(path, read_config(path), metrics)

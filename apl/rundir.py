@@ -1,0 +1,90 @@
+"""The files of a run folder, named in one place.
+
+A run folder is written by the loop and read by the sweep, the results folder, the report,
+``apl plan --run`` and the Python API. Each of them once spelled the file names itself
+(``"metrics.jsonl"`` in six modules) and parsed metrics.jsonl its own way; :class:`RunDir`
+is the one place that knows the layout, so a file renamed or added is changed here::
+
+    RUN/
+        config.json          the run's settings (LearnConfig.to_json())
+        checkpoint.json      everything a resume needs, written after each episode
+        metrics.jsonl        one line per evaluation
+        log.txt              apl's log for the run
+        plugins.json         the drop-in plugin folders the run used, if any
+        learned/domain.pddl  the current learned operators
+        learned/problems/    each test task as a PDDL problem over them
+        snapshots/           Covers snapshots (PickPlace1D): PREDICATE_epNNNN.npz
+        .apl.lock            the owner's lock (apl.runlock)
+
+It only names and reads; writing stays with the loop, which owns the order of writes that
+makes a killed run resumable (apl.loop).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class RunDir:
+    """The paths of the run folder ``path``, and the reads several modules need."""
+
+    path: Path
+
+    @property
+    def config(self) -> Path:
+        return self.path / "config.json"
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.path / "checkpoint.json"
+
+    @property
+    def metrics(self) -> Path:
+        return self.path / "metrics.jsonl"
+
+    @property
+    def log(self) -> Path:
+        return self.path / "log.txt"
+
+    @property
+    def plugins(self) -> Path:
+        return self.path / "plugins.json"
+
+    @property
+    def lock(self) -> Path:
+        return self.path / ".apl.lock"
+
+    @property
+    def learned_domain(self) -> Path:
+        return self.path / "learned" / "domain.pddl"
+
+    def problem(self, name: str) -> Path:
+        """The learned PDDL problem of the test task ``name``."""
+        return self.path / "learned" / "problems" / f"{name}.pddl"
+
+    @property
+    def snapshots(self) -> Path:
+        return self.path / "snapshots"
+
+    def snapshot(self, predicate: str, episode: int) -> Path:
+        return self.snapshots / f"{predicate}_ep{episode:04d}.npz"
+
+    def snapshot_files(self) -> list[Path]:
+        """The run's snapshots, in name order (by predicate, then episode)."""
+        return sorted(self.snapshots.glob("*_ep*.npz"))
+
+    def read_metrics(self) -> list[dict[str, Any]]:
+        """metrics.jsonl as one dict per evaluation; empty when there is none yet."""
+        if not self.metrics.exists():
+            return []
+        return [json.loads(line) for line in self.metrics.read_text().splitlines() if line.strip()]
+
+    def done(self) -> bool | None:
+        """The checkpoint's done flag; None when the folder has no checkpoint."""
+        if not self.checkpoint.exists():
+            return None
+        return bool(json.loads(self.checkpoint.read_text())["progress"]["done"])
