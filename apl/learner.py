@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS, SAMPLER_WARM_ITERATIONS
 from apl.domain import Domain
-from apl.explore.explorers import Models
 from apl.learning.cache import FitCache
 from apl.learning.classifier import ClassifierFactory, PredicateClassifier
 from apl.learning.dataset import AtomDataset, Transition, train_classifiers
+from apl.learning.models import Models
 from apl.learning.operator_learning import learn_operators
 from apl.learning.sampler_learning import SamplerMemory, learn_samplers
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner, Simulator
@@ -102,7 +102,7 @@ class Learner:
         self.classifier_cache.rotate()
         self.sampler_memory.rotate()
         log.info("retrained: %d labelled atoms, %d operators", len(self.dataset), len(operators))
-        self.models = Models(self.world.predicates, interpretation, operators, self.dataset)
+        self.models = Models(self.world.predicates, interpretation, tuple(operators), self.dataset)
         return self.models
 
     def planner(self, task_planner: TaskPlanner, config: BilevelConfig) -> BilevelPlanner:

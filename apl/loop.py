@@ -21,6 +21,7 @@ files, but for the ``eval_s`` and ``elapsed_s`` fields (seconds).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -40,13 +41,14 @@ from apl.config import LearnConfig
 from apl.domain import Domain, split_rng
 from apl.evaluation import evaluate
 from apl.expert import Expert, OracleExpert, initial_examples
-from apl.explore.explorers import Explorer, ExplorerContext, Models
+from apl.explore.explorers import Explorer, ExplorerContext
 from apl.explore.query import QueryContext, QueryPolicy
 from apl.human import HumanExpert
 from apl.io import atomic_write_json, atomic_write_text, remove_temporaries
 from apl.learner import Learner, WorldView, demonstrations, planner_for
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import Transition
+from apl.learning.models import Models
 from apl.pddl.reader import read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
@@ -682,5 +684,7 @@ def learned_planner(
     models = parts.learner.require_models()
     if edited is not None:
         samplers = {op.name: op.sampler for op in models.operators}
-        models.operators = [op.with_sampler(samplers.get(op.name)) for op in edited]
+        models = dataclasses.replace(
+            models, operators=tuple(op.with_sampler(samplers.get(op.name)) for op in edited)
+        )
     return domain, planner_for(parts.learner.world, models, task_planner, config)

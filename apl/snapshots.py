@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 
 from apl.domain import Domain
-from apl.explore.explorers import Models
 from apl.io import atomic_write_bytes
 from apl.learning.dataset import binary_entropy, relational_features
+from apl.learning.models import Models
 from apl.rundir import RunDir
 from apl.structs import GroundAtom, Predicate, State
 

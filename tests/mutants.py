@@ -53,7 +53,8 @@ def entropy_asks_all() -> None:
 
 def lookahead_worst() -> None:
     from apl.abstraction import abstract, all_ground_atoms
-    from apl.explore.explorers import Lookahead, Models
+    from apl.explore.explorers import Lookahead
+    from apl.learning.models import Models
     from apl.operators import ground_operators
     from apl.structs import Action, State
 

@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 from reliability_support import apl_here, fast_toml, metrics
 
-from apl.explore.explorers import Glib, Hybrid, Lookahead, Models, hybrid, random_action
+from apl.explore.explorers import Glib, Hybrid, Lookahead, hybrid, random_action
 from apl.learner import WorldView
+from apl.learning.models import Models
 from apl.loop import explorer_context
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.structs import Action, State

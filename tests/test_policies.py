@@ -30,11 +30,12 @@ from apl.domains.pickplace1d.world import (
     TARGETS,
 )
 from apl.expert import OracleExpert
-from apl.explore.explorers import Glib, Lookahead, Models
+from apl.explore.explorers import Glib, Lookahead
 from apl.explore.query import AskAll, AskNone, AskRandomly, EntropyQuery
 from apl.human import ANSWERS_FILE, HumanExpert, state_key
 from apl.learning.classifier import CheckedClassifier, FloatArray
 from apl.learning.dataset import AtomDataset, LearnedInterpretation, binary_entropy, features
+from apl.learning.models import Models
 from apl.loop import Run, build
 from apl.operators import GroundOperator
 from apl.planning.bilevel import BilevelPlanner, BilevelResult

@@ -22,9 +22,9 @@ from apl.config import LearnConfig
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d import expert as pp_expert
 from apl.domains.pickplace1d.world import BLOCKS, COVERS, TARGETS, sample_state
-from apl.explore.explorers import Models
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import AtomDataset, train_classifiers
+from apl.learning.models import Models
 from apl.registry import Registry
 from apl.report import ReportError, write_report
 from apl.report.curves import step_values, t_interval

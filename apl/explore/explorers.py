@@ -35,20 +35,11 @@ import numpy as np
 
 from apl.abstraction import abstract, all_ground_atoms
 from apl.config import LearnConfig
-from apl.learning.dataset import AtomDataset, LearnedInterpretation, binary_entropy
-from apl.operators import GroundOperator, Operator, ground_operators, typed_tuples
+from apl.learning.dataset import binary_entropy
+from apl.learning.models import Models
+from apl.operators import GroundOperator, ground_operators, typed_tuples
 from apl.planning.bilevel import BilevelPlanner, Simulator
-from apl.structs import Action, Controller, GroundAtom, Predicate, State, Task
-
-
-@dataclass
-class Models:
-    """What the learner currently believes: its predicates' classifiers and its operators."""
-
-    predicates: tuple[Predicate, ...]
-    interpretation: LearnedInterpretation
-    operators: list[Operator]
-    dataset: AtomDataset
+from apl.structs import Action, Controller, GroundAtom, State, Task
 
 
 @runtime_checkable

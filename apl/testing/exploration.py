@@ -134,8 +134,8 @@ def _world() -> _World:
     return _World(
         domain,
         domain.sample_tasks("explore", _TASKS, 0),
-        Models(domain.predicates, interpretation, domain.reference_operators(), dataset),
-        Models(domain.predicates, interpretation, [], dataset),
+        Models(domain.predicates, interpretation, tuple(domain.reference_operators()), dataset),
+        Models(domain.predicates, interpretation, (), dataset),
     )
 
 
