@@ -31,8 +31,11 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
 Members are trained together: their weights are stacked into (k, ...) tensors and one
 ``torch.baddbmm`` per layer runs every member's forward pass. The loss is the sum of the
 members' mean binary cross-entropies, so each member's gradient is exactly its own, and
-Adam, being elementwise, then updates each member exactly as if it were trained alone: the
-batched ensemble equals a loop over members, only faster. How many members share a batch
+Adam, being elementwise, then updates each member as if it were trained alone: the
+batched ensemble computes what a loop over members computes, only faster, up to rounding.
+Batched kernels round differently for different batch sizes, and a fit amplifies that, so
+a member's final weights depend on how many members share its batch (docs/performance.md,
+session 8): changing the batching is a change of results. How many members share a batch
 depends on the data: about 10,000 rows x members per batch (``batch_rows``), so all ten
 for PickPlace1D's few hundred examples. Past that the activations outgrow the CPU cache and
 one big batch is slower than a loop; measured (CPU ms per step of all ten members, best of
