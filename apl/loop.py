@@ -80,8 +80,6 @@ class Parts:
     plugin_folders: list[str]
 
 
-#: where a run records the folders its drop-in plugins came from, for --resume and plan --run
-
 ProgressHook = Callable[[dict[str, Any]], None]
 
 
@@ -208,7 +206,6 @@ class Run:
 
     def __init__(self, config: LearnConfig, run_dir: Path, parts: Parts) -> None:
         self.config = config
-        self.dir = run_dir
         self.files = RunDir(run_dir)
         self.parts = parts
         self.progress = ckpt.Progress()
@@ -232,6 +229,11 @@ class Run:
             self.max_episodes = 0
 
     # -- lifecycle -------------------------------------------------------------------------
+
+    @property
+    def dir(self) -> Path:
+        """The run folder (``self.files`` names what is in it)."""
+        return self.files.path
 
     def start(self) -> None:
         """Initialise from demonstrations and the expert's first examples, then evaluate."""
@@ -608,7 +610,7 @@ def open_run(run_dir: Path, registry: Registry, config: LearnConfig | None) -> I
     try:
         with own(run_dir), run_log(run_dir):
             run = Run(config, run_dir, parts)
-            if resume and RunDir(run_dir).checkpoint.exists():
+            if resume and run.files.checkpoint.exists():
                 run.resume()
             else:
                 run.start()
