@@ -4,7 +4,8 @@
 and its inverse kinematics; ``tabletop`` the block types, predicates, controllers and
 expert both domains share; ``manipulation`` the Pick / Stack / PutOnTable physics;
 ``towers`` the scripted tower builder and reference operators; ``render`` the images and
-GIFs of plans.
+GIFs of plans; ``domain`` the base class of the two domains (their world, simulation,
+round trip, rendering and demonstrations).
 """
 
 from .manipulation import TabletopArm

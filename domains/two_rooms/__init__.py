@@ -8,11 +8,11 @@ from __future__ import annotations
 import numpy as np
 
 from apl.abstraction import Interpretation, goal_holds
-from apl.domain import Domain
+from apl.domains.pybullet_world.domain import PyBulletDomain
 from apl.domains.pybullet_world.tabletop import BLOCK
 from apl.domains.pybullet_world.towers import build_towers
 from apl.operators import Operator
-from apl.structs import Action, Controller, Predicate, State, Task, Type
+from apl.structs import Action, Controller, Predicate, Task, Type
 
 from . import expert, reference, world
 from .world import (
@@ -35,14 +35,14 @@ _DEMO_MOVE = (0.0, -0.45, 0.0)
 MAX_PLAN = 8
 
 
-class TwoRooms(Domain):
+class TwoRooms(PyBulletDomain):
     """The Two Rooms domain. One PyBullet client per instance (``gui=True`` shows it)."""
 
     name = "two_rooms"
     horizon = 8
 
-    def __init__(self, gui: bool = False) -> None:
-        self._world = TwoRoomsWorld(gui=gui)
+    def make_world(self, gui: bool) -> TwoRoomsWorld:
+        return TwoRoomsWorld(gui=gui)
 
     @property
     def types(self) -> tuple[Type, ...]:
@@ -56,22 +56,16 @@ class TwoRooms(Domain):
     def controllers(self) -> tuple[Controller, ...]:
         return CONTROLLERS
 
-    def simulate(self, state: State, action: Action) -> State:
-        return self._world.simulate(state, action)
-
     def sample_task(self, split: str, rng: np.random.Generator) -> Task:
         if split not in ("demo", "explore", "test"):
             raise ValueError(f"unknown task split {split!r}")
         while True:
             task = world.sample_task(rng)
-            plan, ok = self._demo(task)
+            plan, ok = self.demonstration(task)
             if ok and len(plan) <= MAX_PLAN:
                 return task
 
-    def demonstrate(self, task: Task) -> list[Action]:
-        return self._demo(task)[0]
-
-    def _demo(self, task: Task) -> tuple[list[Action], bool]:
+    def demonstration(self, task: Task) -> tuple[list[Action], bool]:
         """Script: build the tower at the table, then drive to the dial and set it."""
         (robot,) = task.init.objects_of(ROBOT)
         plan, state, ok = build_towers(SYMBOLS, self.simulate, task.init, task.goal, robot)
@@ -96,16 +90,6 @@ class TwoRooms(Domain):
 
     def reference_operators(self) -> list[Operator]:
         return reference.operators()
-
-    def roundtrip(self, state: State) -> State:
-        """Load ``state`` into the PyBullet world and read it back (see check_domain)."""
-        return self._world.roundtrip(state)
-
-    def render(self, state: State) -> np.ndarray:
-        return self._world.render(state)
-
-    def close(self) -> None:
-        self._world.close()
 
 
 __all__ = ["TwoRooms"]
