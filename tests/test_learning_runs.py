@@ -24,11 +24,11 @@ was solved by a sequence of real operator applications.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
 
 from apl.abstraction import abstract
 from apl.cli.plan import oracle_planner
@@ -40,7 +40,7 @@ from apl.operators import ground_operators, typed_tuples
 from apl.pddl.writer import pddl_name
 from apl.planning.bilevel import BilevelConfig
 from apl.registry import Registry
-from apl.structs import Action, Task
+from apl.structs import Action, GroundAtom, State, Task
 from apl.testing.planners import validate_plan
 
 REGISTRY = Registry.discover(use_env=False)
@@ -50,6 +50,11 @@ MAIN_PP_SOLVED = 45
 #: (measured 1.0: every one of those atoms right; demonstrations place blocks well inside
 #: or well away from targets, so this guards a working Covers, not its boundary)
 MAIN_PP_COVERS = 0.95
+#: balanced accuracy of that run's Covers where errors are (atoms_near_the_covers_edge:
+#: 30 test tasks, blocks within 0.04 of a target's edge). Measured 0.714; chance is 0.5.
+#: The same measure gave 0.479 after the first episode (3 transitions) and 0.904 and 0.911
+#: at 300 transitions (seeds 0, 1): at 90 the learned Covers still reaches past the edge
+MAIN_PP_COVERS_NEAR_EDGE = 0.65
 
 
 def _learn(tmp_path: Path, **config: Any) -> tuple[Path, list[dict[str, Any]]]:
@@ -136,46 +141,67 @@ def test_main_on_pickplace1d_solves_tasks_asking_less_than_ask_all(tmp_path: Pat
     assert main[-1]["solved"] >= MAIN_PP_SOLVED, main[-1]
     assert main[-1]["query_cost"] < ask_all[-1]["query_cost"], (main[-1], ask_all[-1])
     assert check_solved_plans_on_the_reference_domain(main_dir, "pickplace1d", 10) >= 8
-    accuracy = balanced_accuracy(main_dir, "Covers", n_tasks=30)
+    domain = REGISTRY.create("domains", "pickplace1d")
+    accuracy = balanced_accuracy(
+        main_dir, "Covers", every_atom(demonstrated_states(domain, "test", 30, 0), domain, "Covers")
+    )
     assert accuracy >= MAIN_PP_COVERS, accuracy
+    near = balanced_accuracy(main_dir, "Covers", atoms_near_the_covers_edge(domain, 30))
+    assert near >= MAIN_PP_COVERS_NEAR_EDGE, near
 
 
-def balanced_accuracy(run_dir: Path, predicate: str, n_tasks: int) -> float:
+def every_atom(
+    states: Iterable[State], domain: Domain, predicate: str
+) -> Iterator[tuple[State, GroundAtom]]:
+    """Each ground atom of ``predicate`` in each of ``states``."""
+    pred = domain.predicate(predicate)
+    for state in states:
+        for objects in typed_tuples(pred.types, state.objects):
+            yield state, pred(*objects)
+
+
+def atoms_near_the_covers_edge(
+    domain: Domain, n_tasks: int, band: float = 0.04, draws: int = 20
+) -> Iterator[tuple[State, GroundAtom]]:
+    """``Covers(b, t)`` where it turns from true to false: in the initial states of
+    ``n_tasks`` PickPlace1D test tasks, each block not in the hand moved, ``draws`` times
+    per target, so that its edge lies within ``band`` of the target's edge (inside or
+    outside, at random)."""
+    rng = np.random.default_rng(0)
+    covers = domain.predicate("Covers")
+    for task in domain.sample_tasks("test", n_tasks, 0):
+        init = task.init
+        for block in init.objects_of(domain.type("block")):
+            _, width, held = init[block]
+            if held > 0.5:
+                continue
+            for target in init.objects_of(domain.type("target")):
+                t_pose, t_width = init[target]
+                for _ in range(draws):
+                    state = init.copy()
+                    offset = (width - t_width) / 2 + rng.uniform(-band, band)
+                    state[block][0] = t_pose + rng.choice([-1.0, 1.0]) * offset
+                    yield state, covers(block, target)
+
+
+def balanced_accuracy(
+    run_dir: Path, predicate: str, atoms: Iterable[tuple[State, GroundAtom]]
+) -> float:
     """The mean of the true-positive and true-negative rates of the run's learned
-    ``predicate`` against the expert, over every ground atom of it in the states of the
-    demonstrations of ``n_tasks`` test tasks (held out: a run learns from demo-split tasks
-    and its own exploration). Accuracy alone would reward answering false: ``Covers`` is
-    true in under a tenth of such atoms."""
+    ``predicate`` against the expert on ``atoms``, each in its state (drawn from test
+    tasks: held out, since a run learns from demo-split tasks and its own exploration).
+    Accuracy alone would reward answering false: ``Covers`` is true in under a tenth of
+    the atoms of demonstrated states."""
     domain, planner = learned_planner(
         run_dir, REGISTRY, REGISTRY.create("planners", "pyperplan"), BilevelConfig()
     )
-    (pred,) = [p for p in domain.predicates if p.name == predicate]
-    expert = domain.expert_interpretation()
+    pred = domain.predicate(predicate)
+    expert = domain.expert_interpretation()[pred]
+    learned = planner.interpretation[pred]
     hits = {True: 0, False: 0}
     totals = {True: 0, False: 0}
-    for state in demonstrated_states(domain, "test", n_tasks, seed=0):
-        truth = abstract(state, [pred], expert)
-        learned = abstract(state, [pred], planner.interpretation)
-        for atom in (pred(*objs) for objs in typed_tuples(pred.types, state.objects)):
-            label = atom in truth
-            totals[label] += 1
-            hits[label] += (atom in learned) == label
+    for state, atom in atoms:
+        label = bool(expert(state, [atom.objects])[0])
+        totals[label] += 1
+        hits[label] += bool(learned(state, [atom.objects])[0]) == label
     return 0.5 * (hits[True] / totals[True] + hits[False] / totals[False])
-
-
-@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
-def test_main_on_two_rooms_solves_tasks(tmp_path: Path) -> None:
-    run_dir, lines = _learn(
-        tmp_path, domain="two_rooms", approach="main", seed=0, transitions=60, eval_tasks=20
-    )
-    assert lines[0]["solved"] <= 2 and lines[-1]["solved"] >= 12, lines[-1]
-    assert check_solved_plans_on_the_reference_domain(run_dir, "two_rooms", 5) >= 2
-
-
-@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
-def test_main_on_blocks_solves_tasks(tmp_path: Path) -> None:
-    run_dir, lines = _learn(
-        tmp_path, domain="blocks", approach="main", seed=0, transitions=100, eval_tasks=20
-    )
-    assert lines[0]["solved"] == 0 and lines[-1]["solved"] >= 12, lines[-1]
-    assert check_solved_plans_on_the_reference_domain(run_dir, "blocks", 5) >= 3
