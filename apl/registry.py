@@ -52,7 +52,7 @@ BUILTINS: dict[str, dict[str, str]] = {
         "portfolio": "apl.plugins.planners.portfolio:PortfolioPlanner",
         "pyperplan": "apl.plugins.planners.pyperplan_planner:PyperplanPlanner",
         "fast-downward": "apl.plugins.planners.up_engines:FastDownwardPlanner",
-        "symk": "apl.plugins.planners.up_engines:SymkPlanner",
+        "symk": "apl.plugins.planners.symk:SymkPlanner",
         "command": "apl.plugins.planners.command:CommandPlanner",
     },
     "classifiers": {

@@ -20,7 +20,7 @@ import time
 
 from apl.planning.planner import PlanResult, PlanStatus
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
-from apl.plugins.planners.up_engines import SymkPlanner
+from apl.plugins.planners.symk import SymkPlanner
 
 #: LM-cut evaluations x ground operators before a task goes to SymK (pyperplan spends
 #: 5-19 µs per operator per evaluation on learned Blocks domains, 20-35 on a busy

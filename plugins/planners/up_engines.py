@@ -1,4 +1,4 @@
-"""Planners from unified-planning: Fast Downward, SymK top-k, and any installed engine by name.
+"""Planners from unified-planning: Fast Downward, and any installed engine by name.
 
 Each call parses the PDDL strings with unified-planning's ``PDDLReader`` and hands the
 problem to the engine, which writes its own files and runs its own subprocess. Timeouts are
@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import time
-from contextlib import closing
 from typing import Any
 
 from unified_planning.engines import LogLevel
@@ -20,7 +19,7 @@ from unified_planning.environment import Environment, get_environment
 from unified_planning.io import PDDLReader
 from unified_planning.model import Problem
 from unified_planning.plans import SequentialPlan
-from unified_planning.shortcuts import AnytimePlanner, OneshotPlanner
+from unified_planning.shortcuts import OneshotPlanner
 
 from apl.planning.planner import PlanResult, PlanStatus
 from apl.registry import PluginError
@@ -163,57 +162,3 @@ class FastDownwardPlanner(OneshotEngine):
 def engine_planner(name: str, **params: Any) -> OneshotEngine:
     """``up:NAME``: any installed unified-planning oneshot engine, with ``params`` as options."""
     return OneshotEngine(name, params)
-
-
-class SymkPlanner:
-    """SymK's top-k search through up-symk: the ``max_plans`` cheapest loop-free plans.
-
-    SymK also lists plans that only extend a cheaper plan with steps after the goal already
-    holds; those are dropped, as are duplicates, so fewer than ``max_plans`` may come back.
-    Plans found before a timeout are kept (status SOLVED). unified-planning polls the
-    anytime engine about once a second, so a timeout may overrun by up to a second.
-    """
-
-    name = "symk"
-    multi_plan = True
-
-    def __init__(self, loopless: bool = True) -> None:
-        self.loopless = loopless
-
-    def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
-        """Collect SymK's plans, cheapest first, until ``max_plans`` or the engine stops."""
-        _check_max_plans(max_plans)
-        start = time.perf_counter()
-        plans: list[list[str]] = []
-        last: Any = None
-        params = {"number_of_plans": max_plans, "loopless": self.loopless}
-        try:
-            up_problem = _parse(domain, problem)
-            with (
-                AnytimePlanner(name="symk", params=params) as planner,
-                closing(
-                    _own_sas_file(planner).get_solutions(up_problem, timeout=timeout)
-                ) as results,
-            ):
-                for last in results:
-                    if last.plan is not None:
-                        _add_plan(plans, _plan_strings(last.plan))
-                    if len(plans) >= max_plans:
-                        break
-        except Exception as err:
-            return _failure(err, start)
-        metrics = {"plan_time_s": time.perf_counter() - start}
-        if plans:
-            return PlanResult(PlanStatus.SOLVED, plans=plans[:max_plans], metrics=metrics)
-        if last is None:
-            return PlanResult(PlanStatus.ERROR, metrics=metrics, message="symk returned nothing")
-        status = _STATUS.get(last.status, PlanStatus.ERROR)
-        if status is PlanStatus.SOLVED:
-            status = PlanStatus.ERROR
-        return PlanResult(status, metrics=metrics, message=_describe(last))
-
-
-def _add_plan(plans: list[list[str]], plan: list[str]) -> None:
-    """Append ``plan`` unless it repeats or extends one already listed (which is cheaper)."""
-    if not any(plan[: len(p)] == p for p in plans):
-        plans.append(plan)
