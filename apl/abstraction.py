@@ -78,7 +78,7 @@ def abstract_all(
     states: Sequence[State], predicates: Iterable[Predicate], interpretation: Interpretation
 ) -> list[frozenset[GroundAtom]]:
     """``abstract`` of each of ``states``. A classifier with a ``many(queries)`` method (the
-    learned ones: :meth:`apl.learning.dataset.LearnedAtomClassifier.many`) answers every
+    learned ones: :meth:`apl.learning.interpretation.LearnedAtomClassifier.many`) answers every
     state's groundings of its predicate in a few batched calls instead of one per state:
     operator learning abstracts every transition at each retraining, thousands of states
     late in a run, where the per-call overhead was most of the cost."""

@@ -26,7 +26,7 @@ from apl.abstraction import Interpretation, abstract
 from apl.config import LearnConfig
 from apl.domain import Domain
 from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
-from apl.learning.dataset import LearnedAtomClassifier
+from apl.learning.interpretation import LearnedAtomClassifier
 from apl.loop import learned_planner, open_run, read_config
 from apl.operators import Operator
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner, BilevelResult
@@ -113,7 +113,7 @@ class LearnedRun:
     @property
     def classifiers(self) -> dict[str, Any]:
         """The fitted classifier plugin instance of each predicate, by predicate name
-        (``predict_proba`` over the rows :func:`apl.learning.dataset.features` builds)."""
+        (``predict_proba`` over the rows :func:`apl.learning.features.features` builds)."""
         return {
             p.name: c.classifier
             for p, c in self.planner.interpretation.items()

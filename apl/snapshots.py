@@ -40,7 +40,8 @@ import numpy as np
 
 from apl.domain import Domain
 from apl.io import atomic_write_bytes
-from apl.learning.dataset import binary_entropy, relational_features
+from apl.learning.features import relational_features
+from apl.learning.interpretation import binary_entropy
 from apl.learning.models import Models
 from apl.rundir import RunDir
 from apl.structs import GroundAtom, Predicate, State

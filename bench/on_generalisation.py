@@ -19,7 +19,7 @@ expert.
 A variant is ``CLASSIFIER[+rel][,key=value...]``: the registered classifier plugin, with
 ``+rel`` the relational input columns as a run has them (for each pair of arguments of
 one type, the first one's features minus the second's,
-:func:`apl.learning.dataset.relational_features`, min-max scaled,
+:func:`apl.learning.features.relational_features`, min-max scaled,
 :func:`apl.learning.dataset.new_classifier`), without it the plain concatenation; and
 hyperparameters as plugin options (numbers parsed as such, ``none`` as None). For
 instance ``ensemble``, ``ensemble+rel``, ``ensemble+rel,min_scale=0``, ``forest+rel``.
@@ -46,7 +46,8 @@ from apl.checkpoint import load
 from apl.domains.blocks import Blocks
 from apl.learner import demonstrated_states
 from apl.learning.classifier import classifier_factory
-from apl.learning.dataset import AtomDataset, derived_seed, new_classifier, relational_features
+from apl.learning.dataset import AtomDataset, derived_seed, new_classifier
+from apl.learning.features import relational_features
 from apl.registry import Registry
 from apl.structs import Object, Predicate, State
 

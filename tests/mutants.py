@@ -129,7 +129,7 @@ def sketch_not_forbidden() -> None:
 
 def expert_plans_in_evaluation() -> None:
     """The evaluator's planner refines with the expert's interpretation: the expert leaks."""
-    from apl.learning.dataset import LearnedInterpretation
+    from apl.learning.interpretation import LearnedInterpretation
     from apl.loop import Run
 
     evaluate = Run._evaluate

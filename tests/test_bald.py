@@ -21,7 +21,8 @@ from apl.config import LearnConfig
 from apl.domains.pickplace1d import PickPlace1D
 from apl.explore.query import BaldQuery, EntropyQuery, mutual_information
 from apl.learning.classifier import CheckedClassifier, FloatArray
-from apl.learning.dataset import LearnedInterpretation, features, input_width
+from apl.learning.features import features, input_width
+from apl.learning.interpretation import LearnedInterpretation
 from apl.loop import build
 from apl.registry import Registry
 from apl.structs import GroundAtom, Predicate, State

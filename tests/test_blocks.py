@@ -22,15 +22,8 @@ from apl.domains.two_rooms import TwoRooms
 from apl.explore.explorers import random_action
 from apl.learner import demonstrated_states, demonstrations
 from apl.learning.classifier import CheckedClassifier, classifier_factory
-from apl.learning.dataset import (
-    AtomDataset,
-    Transition,
-    features,
-    input_width,
-    new_classifier,
-    relational_features,
-    train_classifiers,
-)
+from apl.learning.dataset import AtomDataset, Transition, new_classifier, train_classifiers
+from apl.learning.features import features, input_width, relational_features
 from apl.learning.operator_learning import equal_up_to_renaming, learn_operators
 from apl.planning.bilevel import BilevelPlanner
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner

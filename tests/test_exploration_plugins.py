@@ -18,7 +18,7 @@ from reliability_support import apl_here, fast_toml, metrics, one_line_error
 from apl.config import APPROACHES
 from apl.explore.explorers import ExplorerContext, Lookahead, lookahead
 from apl.explore.query import QueryContext
-from apl.learning.dataset import LearnedInterpretation
+from apl.learning.interpretation import LearnedInterpretation
 from apl.learning.models import Models
 from apl.registry import Registry
 from apl.structs import Action, GroundAtom, State

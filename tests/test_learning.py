@@ -22,14 +22,9 @@ from apl.evaluation import evaluate
 from apl.learner import demonstrations
 from apl.learning.cache import FitCache
 from apl.learning.classifier import PredicateClassifier, classifier_factory
-from apl.learning.dataset import (
-    AtomDataset,
-    LearnedInterpretation,
-    Transition,
-    binary_entropy,
-    features,
-    train_classifiers,
-)
+from apl.learning.dataset import AtomDataset, Transition, train_classifiers
+from apl.learning.features import features
+from apl.learning.interpretation import LearnedInterpretation, binary_entropy
 from apl.learning.operator_learning import Segment, equal_up_to_renaming, learn_operators
 from apl.learning.sampler_learning import (
     GaussianSampler,

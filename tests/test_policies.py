@@ -34,7 +34,9 @@ from apl.explore.explorers import Glib, Lookahead
 from apl.explore.query import AskAll, AskNone, AskRandomly, EntropyQuery
 from apl.human import ANSWERS_FILE, HumanExpert, state_key
 from apl.learning.classifier import CheckedClassifier, FloatArray
-from apl.learning.dataset import AtomDataset, LearnedInterpretation, binary_entropy, features
+from apl.learning.dataset import AtomDataset
+from apl.learning.features import features
+from apl.learning.interpretation import LearnedInterpretation, binary_entropy
 from apl.learning.models import Models
 from apl.loop import Run, build
 from apl.operators import GroundOperator

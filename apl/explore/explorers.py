@@ -35,7 +35,7 @@ import numpy as np
 
 from apl.abstraction import abstract, all_ground_atoms
 from apl.config import LearnConfig
-from apl.learning.dataset import binary_entropy
+from apl.learning.interpretation import binary_entropy
 from apl.learning.models import Models
 from apl.operators import GroundOperator, ground_operators, typed_tuples
 from apl.planning.bilevel import BilevelPlanner, Simulator

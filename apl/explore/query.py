@@ -25,7 +25,7 @@ import numpy as np
 
 from apl.config import LearnConfig
 from apl.learning.classifier import FloatArray
-from apl.learning.dataset import LearnedInterpretation, binary_entropy
+from apl.learning.interpretation import LearnedInterpretation, binary_entropy
 from apl.registry import PluginError
 from apl.structs import GroundAtom, Predicate, State
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from apl.learning.dataset import AtomDataset, LearnedInterpretation
+from apl.learning.dataset import AtomDataset
+from apl.learning.interpretation import LearnedInterpretation
 from apl.operators import Operator
 from apl.structs import Predicate
 

@@ -42,7 +42,8 @@ import torch
 
 from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS
 from apl.learning.cache import digest
-from apl.learning.dataset import column_scaling, derived_seed
+from apl.learning.dataset import derived_seed
+from apl.learning.features import column_scaling
 from apl.learning.operator_learning import Partition
 from apl.learning.threads import single_thread
 from apl.operators import Operator
@@ -65,7 +66,7 @@ def _network(n_in: int, hidden: Sequence[int], n_out: int) -> torch.nn.Sequentia
 
 
 def _spread(values: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-    """:func:`~apl.learning.dataset.column_scaling` as float32 tensors.
+    """:func:`~apl.learning.features.column_scaling` as float32 tensors.
 
     Standardising instead stretches small-range columns, and with them their noise: on
     PickPlace1D, where the hand must land within 0.003 of a target's centre, samples

@@ -22,7 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from apl.learning.dataset import binary_entropy
+from apl.learning.interpretation import binary_entropy
 from apl.report.runs import RunData
 from apl.rundir import RunDir
 

@@ -59,7 +59,8 @@ from apl.explore.explorers import (
 from apl.explore.query import QueryContext, QueryPolicy, QueryPolicyFactory
 from apl.learner import WorldView, demonstrated_states
 from apl.learning.classifier import CheckedClassifier, FloatArray
-from apl.learning.dataset import AtomDataset, LearnedInterpretation
+from apl.learning.dataset import AtomDataset
+from apl.learning.interpretation import LearnedInterpretation
 from apl.loop import explorer_context
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.structs import Action, State, Task

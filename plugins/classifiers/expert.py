@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 
 from apl.abstraction import Interpretation
 from apl.learning.classifier import FloatArray
-from apl.learning.dataset import derived_seed, input_width
+from apl.learning.dataset import derived_seed
+from apl.learning.features import input_width
 from apl.registry import PluginError, Registry
 from apl.structs import Object, Predicate, State
 
@@ -76,7 +77,7 @@ class ExpertClassifier:
     def predict_proba(self, X: FloatArray) -> FloatArray:
         """Each row's arguments become objects of one state; the expert classifies them all.
         Only a row's first columns, the arguments' own features, are read: the relational
-        ones after them (:func:`~apl.learning.dataset.relational_features`) follow from them."""
+        ones after them (:func:`~apl.learning.features.relational_features`) follow from them."""
         X = np.asarray(X, dtype=np.float64)
         if X.ndim != 2 or X.shape[1] != self.width_:
             raise ValueError(f"expected rows of {self.width_} features, got shape {X.shape}")

@@ -26,7 +26,7 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
   Stretching every column (``min_scale = 0``) cost PickPlace1D dearly (seed 0: 2/50
   solved at 15 transitions instead of 45). The relational columns of a predicate with two
   arguments of one type are stretched before they get here
-  (:class:`apl.learning.dataset.RelationalScaling`).
+  (:class:`apl.learning.features.RelationalScaling`).
 
 Members are trained together: their weights are stacked into (k, ...) tensors and one
 ``torch.baddbmm`` per layer runs every member's forward pass. The loss is the sum of the
@@ -62,7 +62,7 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from apl.learning.classifier import FloatArray
-from apl.learning.dataset import column_scaling
+from apl.learning.features import column_scaling
 from apl.learning.lbfgs import minimize
 from apl.learning.threads import single_thread
 from apl.plugins.classifiers.estimator import BinaryClassifier
