@@ -43,6 +43,12 @@ SAMPLER_RESTARTS = 8
 SAMPLER_WARM_ITERATIONS = 250
 #: refinement samples per task: the work budget of bilevel planning (apl/planning/bilevel.py)
 MAX_SAMPLES = 2000
+#: refinement samples per GLIB goal plan. GLIB's plans of 40 transitions of Blocks and Two
+#: Rooms (seed 0, session 9) that reached their goal used at most 21 and 14; the failed
+#: ones 0-8, or 40-66 where a sketch backtracked, at 7-9 ms a sample idle. 30 decides
+#: every such plan as the 1-s clock did on an idle machine, in about 0.25 s, so the clock
+#: fires only on a machine over 4x slower (it had, at 46-50 samples, under load)
+GLIB_MAX_SAMPLES = 30
 EXPERTS = ("oracle", "human")
 _FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -89,6 +95,9 @@ class LearnConfig:
     max_trajs: int = 100
     max_horizon: int = 2
     glib_goals: int = 10
+    #: refinement samples per GLIB goal plan, the work budget that decides it; glib_timeout
+    #: is its safety net (see loop.explorer_context)
+    glib_max_samples: int = GLIB_MAX_SAMPLES
     glib_timeout: float = 1.0
     min_operator_data: int = 10
     sampler_iterations: int = SAMPLER_ITERATIONS
@@ -116,8 +125,9 @@ class LearnConfig:
             if value is not None and value < 0:
                 raise ConfigError(f"{name} must be >= 0, got {value}")
         for name in ("eval_every", "eval_tasks", "demos", "n_abstract", "n_samples",
-                     "max_trajs", "max_horizon", "glib_goals", "min_operator_data", "max_samples",
-                     "sampler_iterations", "sampler_restarts"):  # fmt: skip
+                     "max_trajs", "max_horizon", "glib_goals", "glib_max_samples",
+                     "min_operator_data", "max_samples", "sampler_iterations",
+                     "sampler_restarts"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 < self.alpha <= math.log(2):

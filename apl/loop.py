@@ -144,9 +144,11 @@ def explorer_context(
     config: LearnConfig, world: WorldView, task_planner: TaskPlanner
 ) -> ExplorerContext:
     """What a run's explorer is built from; its planner plans over the models it is
-    given with the run's planning settings, but ``glib_timeout`` seconds per plan."""
+    given with the run's planning settings, but a plan's own budget: ``glib_max_samples``
+    refinement samples, and ``glib_timeout`` seconds as the safety net. A budget in samples
+    decides a goal plan whatever the machine's load, where the clock alone did not."""
     bilevel = BilevelConfig(
-        config.n_abstract, config.n_samples, config.glib_timeout, config.max_samples
+        config.n_abstract, config.n_samples, config.glib_timeout, config.glib_max_samples
     )
 
     def make_planner(models: Models) -> BilevelPlanner:

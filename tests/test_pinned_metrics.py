@@ -4,10 +4,10 @@ metrics across the refactor").
 The expected lines were computed at commit 8935bcc, before explorers and query policies
 became registry plugins; the same config and seed must keep giving them, line by line.
 Main (lookahead + entropy) and random actions + random queries cover the built-ins that
-draw from the run's generators. GLIB is left out: it plans to its babbled goals within
-``glib_timeout`` seconds, so on a loaded machine its runs differ from one another
-already. A change that alters these numbers on purpose (a better learner) updates them
-here and says so.
+draw from the run's generators. GLIB is left out: at 8935bcc its goal plans were bounded
+by ``glib_timeout`` seconds alone (``glib_max_samples`` came later), so on a loaded
+machine its runs then differed from one another. A change that alters these numbers on
+purpose (a better learner) updates them here and says so.
 """
 
 from __future__ import annotations

@@ -33,12 +33,13 @@ from apl.expert import OracleExpert
 from apl.explore.explorers import Glib, Lookahead
 from apl.explore.query import AskAll, AskNone, AskRandomly, EntropyQuery
 from apl.human import ANSWERS_FILE, HumanExpert, state_key
+from apl.learner import WorldView
 from apl.learning.classifier import CheckedClassifier, FloatArray
 from apl.learning.dataset import AtomDataset
 from apl.learning.features import features
 from apl.learning.interpretation import LearnedInterpretation, binary_entropy
 from apl.learning.models import Models
-from apl.loop import Run, build
+from apl.loop import Run, build, explorer_context
 from apl.operators import GroundOperator
 from apl.planning.bilevel import BilevelPlanner, BilevelResult
 from apl.registry import Registry
@@ -362,8 +363,9 @@ def test_glib_tries_its_babbled_goals_most_novel_first() -> None:
         assert ranks == sorted(ranks), tried3
 
 
-def faithful() -> LearnedInterpretation:
-    """The expert's interpretation of PickPlace1D, as probes with 0.95 confidence."""
+def faithful(covers: ProbaFn | None = None) -> LearnedInterpretation:
+    """The expert's interpretation of PickPlace1D, as probes with 0.95 confidence; with
+    ``covers``, that probe for Covers instead."""
 
     def hand_empty(X: FloatArray) -> FloatArray:
         return np.where(X[:, 2] > 0.5, 0.95, 0.05)
@@ -371,14 +373,14 @@ def faithful() -> LearnedInterpretation:
     def holding(X: FloatArray) -> FloatArray:
         return np.where((X[:, 2] < 0.5) & (X[:, 5] > 0.5), 0.95, 0.05)
 
-    def covers(X: FloatArray) -> FloatArray:
+    def inside(X: FloatArray) -> FloatArray:
         pose, width, held, t_pose, t_width = X.T
         inside = (pose - width / 2 <= t_pose - t_width / 2) & (
             pose + width / 2 >= t_pose + t_width / 2
         )
         return np.where(inside & (held < 0.5), 0.95, 0.05)
 
-    return probes({HAND_EMPTY: hand_empty, HOLDING: holding, COVERS: covers})
+    return probes({HAND_EMPTY: hand_empty, HOLDING: holding, COVERS: covers or inside})
 
 
 def test_glib_executes_a_plan_to_the_most_novel_reachable_goal() -> None:
@@ -395,6 +397,22 @@ def test_glib_executes_a_plan_to_the_most_novel_reachable_goal() -> None:
     assert goal.predicate == HOLDING and len(explorer.queue) == 0
     after = DOMAIN.simulate(state, first)
     assert goal in abstract(after, PREDICATES, expert)
+
+
+def test_glib_goal_plans_end_by_their_sample_budget_not_the_clock() -> None:
+    """GLIB's planner (the run's, from explorer_context) gets ``glib_max_samples`` samples
+    a plan: a goal its sketches reach but no sample achieves (the interpretation says
+    Covers holds nowhere, so a Place step never meets its subgoal) ends after exactly that
+    many, well inside a generous clock, and is not counted as timed out."""
+    config = LearnConfig(glib_max_samples=7, glib_timeout=60.0, max_samples=2000)
+    pyperplan = REGISTRY.create("planners", "pyperplan")
+    planner = explorer_context(config, WorldView.of(DOMAIN), pyperplan).make_planner(
+        models_with(faithful(covers=constant(0.05)))
+    )
+    goal = frozenset({COVERS(BLOCKS[0], TARGETS[0])})
+    result = planner.plan(Task(hand_empty_state(), goal), np.random.default_rng(0))
+    assert not result.solved and result.metrics["sketches_tried"] >= 1
+    assert result.metrics["samples"] == 7 and "timed_out" not in result.metrics, result
 
 
 # -- experts --------------------------------------------------------------------------------

@@ -63,7 +63,8 @@ class ExplorerContext:
 
     ``config`` carries the settings (``max_trajs``, ``max_horizon``, ``glib_goals``, ...);
     ``make_planner(models)`` is a bilevel planner over those models with the run's task
-    planner and ``glib_timeout`` per plan, for explorers that plan to goals of their own.
+    planner, ``glib_max_samples`` refinement samples and at most ``glib_timeout`` seconds
+    per plan, for explorers that plan to goals of their own.
     """
 
     config: LearnConfig
@@ -289,8 +290,8 @@ def glib(*, context: ExplorerContext) -> Glib:
 
 def hybrid(*, context: ExplorerContext) -> Hybrid:
     """GLIB's goal plans, then lookahead from where they lead, each built as its factory
-    builds it, so ``glib_goals``, ``glib_timeout``, ``max_trajs`` and ``max_horizon`` mean
-    here what they mean there."""
+    builds it, so ``glib_goals``, ``glib_max_samples``, ``glib_timeout``, ``max_trajs`` and
+    ``max_horizon`` mean here what they mean there."""
     return Hybrid(context.controllers, glib(context=context), lookahead(context=context))
 
 
