@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import re
 import tomllib
 import types
 import typing
@@ -21,6 +20,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
+
+from apl.io import FOLDER_NAME_RULE, is_folder_name
 
 #: approach -> (explorer, query policy); "no-explore" learns from the initial data only
 APPROACHES: dict[str, tuple[str, str]] = {
@@ -50,11 +51,26 @@ MAX_SAMPLES = 2000
 #: fires only on a machine over 4x slower (it had, at 46-50 samples, under load)
 GLIB_MAX_SAMPLES = 30
 EXPERTS = ("oracle", "human")
-_FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 class ConfigError(ValueError):
     """A configuration key or value that cannot be used; the message says how to fix it."""
+
+
+def check_alpha(alpha: float) -> float:
+    """The query threshold α, in nats. An atom's entropy lies in [0, ln 2], so α must lie
+    in (0, ln 2]; the config and the query policies built without one both check it here."""
+    if not 0.0 < alpha <= math.log(2):
+        raise ConfigError(f"alpha must lie in (0, ln 2 = {math.log(2):.4f}], got {alpha}")
+    return alpha
+
+
+def check_probability(name: str, value: float) -> float:
+    """A probability setting (``label_noise``, ``random_query_p``), checked once for the
+    config and for the experts and policies made without one."""
+    if not 0.0 <= value <= 1.0:
+        raise ConfigError(f"{name} must lie in [0, 1] (a probability), got {value}")
+    return value
 
 
 #: the longest time limit a config may set (a year): the operating system's interval timer,
@@ -113,10 +129,9 @@ class LearnConfig:
 
     def __post_init__(self) -> None:
         _check_types(self)
-        if not _FOLDER_NAME.match(self.domain) or ".." in self.domain:
-            raise ConfigError(  # it names the default run directory and a sweep's folders
-                f"domain name {self.domain!r} cannot name a folder: use letters, digits, "
-                "'_', '-' and '.', starting with a letter or digit"
+        if not is_folder_name(self.domain):  # it names the default run folder, a sweep's folders
+            raise ConfigError(
+                f"domain name {self.domain!r} cannot name a folder: {FOLDER_NAME_RULE}"
             )
         _choice("approach", self.approach, APPROACHES)
         _choice("expert", self.expert, EXPERTS)
@@ -130,11 +145,9 @@ class LearnConfig:
                      "sampler_restarts"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if not 0.0 < self.alpha <= math.log(2):
-            raise ConfigError(f"alpha must lie in (0, ln 2 = 0.6931], got {self.alpha}")
+        check_alpha(self.alpha)
         for name in ("random_query_p", "label_noise"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
+            check_probability(name, getattr(self, name))
         for name in ("timeout", "glib_timeout", "fit_timeout"):
             value = getattr(self, name)
             # setitimer refuses seconds past about 1e10 (fit_timeout is one): say it here

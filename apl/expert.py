@@ -15,6 +15,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from apl.abstraction import Interpretation, groundings
+from apl.config import check_probability
 from apl.structs import GroundAtom, Object, Predicate, State
 
 
@@ -32,10 +33,8 @@ class OracleExpert:
     def __init__(
         self, interpretation: Interpretation, label_noise: float = 0.0, seed: int = 0
     ) -> None:
-        if not 0.0 <= label_noise <= 1.0:
-            raise ValueError(f"label noise must be a probability in [0, 1], got {label_noise}")
         self._interpretation = interpretation
-        self._label_noise = label_noise
+        self._label_noise = check_probability("label_noise", label_noise)
         self._rng = np.random.default_rng([seed, 7])
 
     def answer(self, state: State, query: Sequence[GroundAtom]) -> list[tuple[GroundAtom, bool]]:

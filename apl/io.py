@@ -1,4 +1,5 @@
-"""Atomic file writes: a temporary file, fsync, then rename, so a kill leaves the old file.
+"""Atomic file writes: a temporary file, fsync, then rename, so a kill leaves the old file;
+and the rule for names that name folders.
 
 The temporary file sits beside its target as ``.<name>.<8 random characters>.tmp``. A
 process killed mid-write (SIGKILL, power loss) leaves that file behind and the target
@@ -16,6 +17,15 @@ from typing import Any
 
 #: the names :func:`atomic_write_bytes` gives its temporary files (tempfile's 8 characters)
 _TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
+_FOLDER_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+#: how a name that names a folder may be spelled, as every refusal of one says it
+FOLDER_NAME_RULE = "use letters, digits, '_', '-' and '.', starting with a letter or digit"
+
+
+def is_folder_name(name: str) -> bool:
+    """Whether ``name`` (a domain, an approach, a plugin) can name a folder inside another
+    without leaving it: no separator, no ``..``, no leading dot (which would also hide it)."""
+    return bool(_FOLDER_NAME.match(name)) and ".." not in name
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

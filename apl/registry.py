@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from apl.io import FOLDER_NAME_RULE, is_folder_name
+
 GROUPS = ("planners", "classifiers", "domains", "explorers", "query_policies")
 #: what one plugin of each group is called in messages ("unknown query policy 'x'")
 KINDS = {"planners": "planner", "classifiers": "classifier", "domains": "domain",
@@ -45,7 +47,6 @@ KINDS = {"planners": "planner", "classifiers": "classifier", "domains": "domain"
 _MARK = "__apl_plugin__"
 #: what a plugin name may be: names end up in run directories' config.json and, for
 #: domains, in folder names, so no separators, no "..", no spaces or shell syntax
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 BUILTINS: dict[str, dict[str, str]] = {
     "planners": {
@@ -200,10 +201,9 @@ class Registry:
         return reg
 
     def _add(self, group: str, name: str, ref: str | Any, source: str) -> None:
-        if not _NAME.match(name) or ".." in name:
+        if not is_folder_name(name):
             self.broken[source] = (
-                f"has an invalid {KINDS[group]} name {name!r}, not registered; use letters, "
-                "digits, '_', '-' and '.', starting with a letter or digit"
+                f"has an invalid {KINDS[group]} name {name!r}, not registered; {FOLDER_NAME_RULE}"
             )
             return
         self.entries.setdefault(group, {})[name] = ref

@@ -43,14 +43,13 @@ from dask.base import tokenize
 from distributed import Client, Future, get_worker
 
 from apl.config import APPROACHES, LearnConfig
-from apl.io import atomic_write_json
+from apl.io import FOLDER_NAME_RULE, atomic_write_json, is_folder_name
 from apl.loop import config_changes, open_run
 from apl.registry import Registry
 from apl.results import ResultsError, add, cell_path, check_same
 from apl.rundir import RunDir
 
 TOPIC = "apl-sweep"
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 class SweepError(ValueError):
@@ -63,11 +62,8 @@ class RunCancelled(Exception):
 
 def check_name(kind: str, name: str) -> str:
     """Refuse a name that could leave its folder (separators, '..', a leading dot)."""
-    if not _NAME.match(name) or ".." in name:
-        raise SweepError(
-            f"{kind} name {name!r} cannot name a folder: use letters, digits, '_', '-' "
-            "and '.', starting with a letter or digit"
-        )
+    if not is_folder_name(name):
+        raise SweepError(f"{kind} name {name!r} cannot name a folder: {FOLDER_NAME_RULE}")
     return name
 
 

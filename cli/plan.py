@@ -7,7 +7,6 @@ from pathlib import Path
 
 import typer
 
-from apl.config import MAX_SAMPLES
 from apl.domain import Domain
 from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
 from apl.io import atomic_write_json, atomic_write_text
@@ -20,6 +19,9 @@ from apl.structs import Task
 from .app import app
 from .common import PluginsOption, fail, progress, registry
 from .options import plugin_choice
+
+#: the paper's planning settings, whose values the options default to
+_PLANNING = BilevelConfig()
 
 
 def make_domain(reg: Registry, name: str) -> Domain:
@@ -72,11 +74,15 @@ def plan(
     ),
     tasks: int = typer.Option(50, min=1, help="Number of evaluation tasks."),
     seed: int = typer.Option(0, help="Seed of the evaluation task stream and the samplers."),
-    timeout: float = typer.Option(10.0, min=0.001, help="Seconds per task."),
-    n_abstract: int = typer.Option(8, min=1, help="Abstract plans to try per task."),
-    n_samples: int = typer.Option(10, min=1, help="Sampler tries per plan step."),
+    timeout: float = typer.Option(_PLANNING.timeout, min=0.001, help="Seconds per task."),
+    n_abstract: int = typer.Option(
+        _PLANNING.n_abstract, min=1, help="Abstract plans to try per task."
+    ),
+    n_samples: int = typer.Option(_PLANNING.n_samples, min=1, help="Sampler tries per plan step."),
     max_samples: int = typer.Option(
-        MAX_SAMPLES, min=1, help="Refinement samples per task: the work budget that decides it."
+        _PLANNING.max_samples,
+        min=1,
+        help="Refinement samples per task: the work budget that decides it.",
     ),
     out: Path = typer.Option(
         None,

@@ -16,14 +16,13 @@ drop-in policy is (docs/plugins.md).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from apl.config import LearnConfig
+from apl.config import LearnConfig, check_alpha, check_probability
 from apl.learning.classifier import FloatArray
 from apl.learning.interpretation import LearnedInterpretation, binary_entropy
 from apl.registry import PluginError
@@ -67,9 +66,7 @@ class EntropyQuery:
     """Ask about every atom whose entropy exceeds ``alpha``."""
 
     def __init__(self, alpha: float = 0.05) -> None:
-        if not 0.0 < alpha <= math.log(2):
-            raise ValueError(f"alpha must lie in (0, ln 2 = {math.log(2):.4f}], got {alpha}")
-        self.alpha = alpha
+        self.alpha = check_alpha(alpha)
 
     def score(
         self, state: State, atoms: Sequence[GroundAtom], interpretation: LearnedInterpretation
@@ -143,9 +140,7 @@ class AskRandomly:
     """Ask about each atom independently with probability ``p``."""
 
     def __init__(self, p: float = 0.03) -> None:
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"the random query probability must lie in [0, 1], got {p}")
-        self.p = p
+        self.p = check_probability("random_query_p", p)
 
     def __call__(
         self,
