@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from apl.abstraction import abstract
 from apl.cli.plan import oracle_planner
@@ -205,3 +206,21 @@ def balanced_accuracy(
         totals[label] += 1
         hits[label] += bool(learned(state, [atom.objects])[0]) == label
     return 0.5 * (hits[True] / totals[True] + hits[False] / totals[False])
+
+
+@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
+def test_main_on_two_rooms_solves_tasks(tmp_path: Path) -> None:
+    run_dir, lines = _learn(
+        tmp_path, domain="two_rooms", approach="main", seed=0, transitions=60, eval_tasks=20
+    )
+    assert lines[0]["solved"] <= 2 and lines[-1]["solved"] >= 12, lines[-1]
+    assert check_solved_plans_on_the_reference_domain(run_dir, "two_rooms", 5) >= 2
+
+
+@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
+def test_main_on_blocks_solves_tasks(tmp_path: Path) -> None:
+    run_dir, lines = _learn(
+        tmp_path, domain="blocks", approach="main", seed=0, transitions=100, eval_tasks=20
+    )
+    assert lines[0]["solved"] == 0 and lines[-1]["solved"] >= 12, lines[-1]
+    assert check_solved_plans_on_the_reference_domain(run_dir, "blocks", 5) >= 3
