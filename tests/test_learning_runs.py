@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from apl.abstraction import abstract
+from apl.abstraction import AtomClassifier, abstract
 from apl.cli.plan import oracle_planner
 from apl.config import LearnConfig
 from apl.domain import Domain
@@ -142,12 +142,14 @@ def test_main_on_pickplace1d_solves_tasks_asking_less_than_ask_all(tmp_path: Pat
     assert main[-1]["solved"] >= MAIN_PP_SOLVED, main[-1]
     assert main[-1]["query_cost"] < ask_all[-1]["query_cost"], (main[-1], ask_all[-1])
     assert check_solved_plans_on_the_reference_domain(main_dir, "pickplace1d", 10) >= 8
-    domain = REGISTRY.create("domains", "pickplace1d")
-    accuracy = balanced_accuracy(
-        main_dir, "Covers", every_atom(demonstrated_states(domain, "test", 30, 0), domain, "Covers")
+    domain, planner = learned_planner(
+        main_dir, REGISTRY, REGISTRY.create("planners", "pyperplan"), BilevelConfig()
     )
+    covers = planner.interpretation[domain.predicate("Covers")]
+    demonstrated = every_atom(demonstrated_states(domain, "test", 30, 0), domain, "Covers")
+    accuracy = balanced_accuracy(domain, covers, demonstrated)
     assert accuracy >= MAIN_PP_COVERS, accuracy
-    near = balanced_accuracy(main_dir, "Covers", atoms_near_the_covers_edge(domain, 30))
+    near = balanced_accuracy(domain, covers, atoms_near_the_covers_edge(domain, 30))
     assert near >= MAIN_PP_COVERS_NEAR_EDGE, near
 
 
@@ -186,23 +188,18 @@ def atoms_near_the_covers_edge(
 
 
 def balanced_accuracy(
-    run_dir: Path, predicate: str, atoms: Iterable[tuple[State, GroundAtom]]
+    domain: Domain, learned: AtomClassifier, atoms: Iterable[tuple[State, GroundAtom]]
 ) -> float:
-    """The mean of the true-positive and true-negative rates of the run's learned
-    ``predicate`` against the expert on ``atoms``, each in its state (drawn from test
-    tasks: held out, since a run learns from demo-split tasks and its own exploration).
-    Accuracy alone would reward answering false: ``Covers`` is true in under a tenth of
-    the atoms of demonstrated states."""
-    domain, planner = learned_planner(
-        run_dir, REGISTRY, REGISTRY.create("planners", "pyperplan"), BilevelConfig()
-    )
-    pred = domain.predicate(predicate)
-    expert = domain.expert_interpretation()[pred]
-    learned = planner.interpretation[pred]
+    """The mean of the true-positive and true-negative rates of a ``learned`` classifier
+    against ``domain``'s expert on ``atoms`` (all of its predicate), each in its state
+    (drawn from test tasks: held out, since a run learns from demo-split tasks and its
+    own exploration). Accuracy alone would reward answering false: ``Covers`` is true in
+    under a tenth of the atoms of demonstrated states."""
+    expert = domain.expert_interpretation()
     hits = {True: 0, False: 0}
     totals = {True: 0, False: 0}
     for state, atom in atoms:
-        label = bool(expert(state, [atom.objects])[0])
+        label = bool(expert[atom.predicate](state, [atom.objects])[0])
         totals[label] += 1
         hits[label] += bool(learned(state, [atom.objects])[0]) == label
     return 0.5 * (hits[True] / totals[True] + hits[False] / totals[False])
