@@ -268,13 +268,27 @@ class Run:
             self._abandon()
             raise
 
+    def _config_digests(self) -> set[str]:
+        """The config digests this run's checkpoint may carry: of the config as this build
+        writes it, and of config.json as it stands. They differ for a run an older build
+        made, whose config.json lacks keys added since (read as their defaults, as
+        :func:`config_changes` counts them); that run is not a changed config."""
+        digests = {ckpt.config_digest(self.config.to_json())}
+        try:
+            stored = json.loads(self.files.config.read_text())
+        except (OSError, ValueError):  # read_config has said what is wrong with it
+            return digests
+        if isinstance(stored, dict):
+            digests.add(ckpt.config_digest(stored))
+        return digests
+
     def load(self) -> None:
         """Load the checkpoint and rebuild the models it implies; writes nothing."""
         path = self.files.checkpoint
         if not path.exists():
             raise RunError(f"{self.dir} has no checkpoint.json; start the run without --resume")
         data = ckpt.load(path, self.parts.domain)
-        if data.config_sha256 not in (None, ckpt.config_digest(self.config.to_json())):
+        if data.config_sha256 not in (None, *self._config_digests()):
             raise RunError(
                 f"{self.files.config}: not the config {path} was made with (it was "
                 "changed since); restore it, or start a new run with the config you want"

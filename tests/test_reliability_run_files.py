@@ -9,6 +9,7 @@ delete lines at every resume).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 from collections.abc import Callable
@@ -16,7 +17,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from reliability_support import apl_here, learn_in_process, one_line_error
+from reliability_support import Result, apl_here, learn_in_process, one_line_error
+
+from apl.checkpoint import config_digest
 
 
 @pytest.fixture(scope="module")
@@ -24,6 +27,14 @@ def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("shared") / "run"
     learn_in_process(path)
     return path
+
+
+def _read_back(run: Path, command: str) -> Result:
+    """``apl learn --resume RUN`` or ``apl plan --run RUN``: the two commands that read a run."""
+    args = (
+        ["plan", "--run", run, "--tasks", "1"] if command == "plan" else ["learn", "--resume", run]
+    )
+    return apl_here(*args)
 
 
 def _set(*keys: str, value: Any) -> Callable[[dict[str, Any]], None]:
@@ -84,10 +95,7 @@ def test_a_damaged_checkpoint_is_one_line_naming_the_field(
     edit(data)
     path.write_text(json.dumps(data))
     before = (run / "metrics.jsonl").read_bytes()
-    args = (
-        ["plan", "--run", run, "--tasks", "1"] if command == "plan" else ["learn", "--resume", run]
-    )
-    error = one_line_error(apl_here(*args))
+    error = one_line_error(_read_back(run, command))
     assert str(path) in error or str(run / "metrics.jsonl") in error, error
     assert expected in error, error
     assert (run / "metrics.jsonl").read_bytes() == before
@@ -144,10 +152,7 @@ def test_a_config_that_is_not_an_object_is_one_line(
     else:
         config.write_text(content)
     before = (run / "metrics.jsonl").read_bytes()
-    args = (
-        ["plan", "--run", run, "--tasks", "1"] if command == "plan" else ["learn", "--resume", run]
-    )
-    error = one_line_error(apl_here(*args))
+    error = one_line_error(_read_back(run, command))
     assert str(config) in error, error
     assert (run / "metrics.jsonl").read_bytes() == before
 
@@ -167,3 +172,44 @@ def test_ctrl_c_says_what_was_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         "apl: interrupted; what was saved is kept (resume a run with --resume RUN)"
     )
     assert (tmp_path / "run" / "config.json").exists()
+
+
+def _as_an_older_build_wrote_it(run: Path, key: str) -> None:
+    """Make ``run`` a run folder of a build before ``key`` was added to the config: its
+    config.json lacks the key, and its checkpoint's config digest covers that file."""
+    config = json.loads((run / "config.json").read_text())
+    del config[key]
+    (run / "config.json").write_text(json.dumps(config, indent=2, sort_keys=True))
+    path = run / "checkpoint.json"
+    data = json.loads(path.read_text())
+    del data["sha256"]
+    data["config_sha256"] = config_digest(config)
+    data["sha256"] = hashlib.sha256(json.dumps(data, separators=(",", ":")).encode()).hexdigest()
+    path.write_text(json.dumps(data, separators=(",", ":")))
+
+
+@pytest.mark.parametrize("command", ["resume", "plan"])
+def test_a_run_an_older_build_made_is_read_with_the_new_keys_defaults(
+    finished_run: Path, tmp_path: Path, command: str
+) -> None:
+    """Committed study cells and users' old run folders lack the keys added since (session
+    9 added ``glib_max_samples``); they used to be refused as a config changed by hand."""
+    run = Path(shutil.copytree(finished_run, tmp_path / "run"))
+    _as_an_older_build_wrote_it(run, "glib_max_samples")
+    before = (run / "metrics.jsonl").read_bytes()
+    result = _read_back(run, command)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (run / "metrics.jsonl").read_bytes() == before
+
+
+@pytest.mark.parametrize("command", ["resume", "plan"])
+def test_a_config_changed_since_the_checkpoint_is_refused(
+    finished_run: Path, tmp_path: Path, command: str
+) -> None:
+    run = Path(shutil.copytree(finished_run, tmp_path / "run"))
+    config = run / "config.json"
+    config.write_text(config.read_text().replace('"seed": 0', '"seed": 5'))
+    before = (run / "metrics.jsonl").read_bytes()
+    error = one_line_error(_read_back(run, command))
+    assert f"{config}: not the config" in error, error
+    assert (run / "metrics.jsonl").read_bytes() == before
