@@ -70,12 +70,16 @@ def wait_dead(pids: set[int], grace: float = LOADED_SLACK) -> set[int]:
 def solve_watching_children(
     planner: TaskPlanner, domain: str, problem: str, timeout: float
 ) -> tuple[PlanStatus, set[int]]:
-    """Solve while recording every descendant process that appears; return status and pids."""
+    """Solve while recording every descendant process that appears; return status and pids.
+
+    Processes alive before the solve (a multiprocessing resource tracker an earlier test
+    started, which lives as long as this process) are not the planner's and are left out."""
+    me = psutil.Process()
+    before = {c.pid for c in me.children(recursive=True)}
     seen: set[int] = set()
     done = threading.Event()
 
     def watch() -> None:
-        me = psutil.Process()
         while not done.is_set():
             seen.update(c.pid for c in me.children(recursive=True))
             time.sleep(0.02)
@@ -87,7 +91,7 @@ def solve_watching_children(
     finally:
         done.set()
         watcher.join()
-    return result.status, seen
+    return result.status, seen - before
 
 
 # --- every registered planner passes the conformance check ---------------------------------
