@@ -89,9 +89,9 @@ class LearnConfig:
     classifier: str = "ensemble"
     classifier_options: Mapping[str, Any] = field(default_factory=dict)
     planner: str = "portfolio"
-    planner_command: str | None = None
-    #: address-space cap of the command planner's process, in MiB; None: no cap
-    planner_memory_mb: int | None = None
+    #: the planner plugin's options, e.g. ``{command = "TOOL {domain} {problem} {plan}",
+    #: memory_mb = 512}`` for ``command``; the plugin refuses those it does not take
+    planner_options: Mapping[str, Any] = field(default_factory=dict)
     seed: int = 0
     #: exploration budget in environment transitions (the paper's 1,000)
     transitions: int = 1000
@@ -158,17 +158,6 @@ class LearnConfig:
                 )
         if not 0 <= self.transition_noise < math.inf:
             raise ConfigError(f"transition_noise must be >= 0, got {self.transition_noise}")
-        if self.planner == "command" and not self.planner_command:
-            raise ConfigError(
-                "planner 'command' needs planner_command: 'TOOL {domain} {problem} {plan}'"
-            )
-        if self.planner_memory_mb is not None and (
-            self.planner != "command" or self.planner_memory_mb < 1
-        ):
-            raise ConfigError(
-                "planner_memory_mb caps the command planner's memory: give planner 'command' "
-                f"and a positive number of MiB, got {self.planner_memory_mb} for {self.planner}"
-            )
 
     @property
     def explorer_name(self) -> str:
@@ -181,6 +170,7 @@ class LearnConfig:
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["classifier_options"] = dict(self.classifier_options)
+        data["planner_options"] = dict(self.planner_options)
         return data
 
     def replace(self, **changes: Any) -> LearnConfig:
@@ -188,7 +178,9 @@ class LearnConfig:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], source: str = "config") -> LearnConfig:
-        """Build from a mapping, refusing unknown keys with the closest valid one."""
+        """Build from a mapping, refusing unknown keys with the closest valid one; the keys
+        of an older build's config (a committed study cell's) are read as what they became."""
+        data = _upgraded(data, source)
         valid = {f.name for f in fields(cls)}
         for key in data:
             if key not in valid:
@@ -214,6 +206,28 @@ class LearnConfig:
         return cls.from_mapping(data, source=str(path))
 
 
+#: keys that configs written before 18 December 2026 have (the study's committed cells),
+#: and the planner option each became
+_PLANNER_KEYS = {"planner_command": "command", "planner_memory_mb": "memory_mb"}
+
+
+def _upgraded(data: Mapping[str, Any], source: str) -> Mapping[str, Any]:
+    """``data`` with an older build's planner keys moved into ``planner_options`` (their
+    None, the old default, means not given)."""
+    if not any(key in data for key in _PLANNER_KEYS):
+        return data
+    moved = {_PLANNER_KEYS[k]: v for k, v in data.items() if k in _PLANNER_KEYS and v is not None}
+    upgraded = {k: v for k, v in data.items() if k not in _PLANNER_KEYS}
+    if moved:
+        if "planner_options" in data:
+            raise ConfigError(
+                f"{source}: give the planner's options in planner_options only, not also as "
+                f"{', '.join(k for k in _PLANNER_KEYS if k in data)}"
+            )
+        upgraded["planner_options"] = moved
+    return upgraded
+
+
 _KIND_NAMES = {str: "a string", int: "an integer", float: "a number", type(None): "none",
                bool: "true or false", Mapping: "a table of options"}  # fmt: skip
 
@@ -233,9 +247,10 @@ def _check_types(config: LearnConfig) -> None:
         elif not any(_is(value, kind) for kind in allowed):
             names = " or ".join(_KIND_NAMES.get(k, k.__name__) for k in allowed)
             raise ConfigError(f"{f.name} must be {names}, got {value!r}")
-    for key in config.classifier_options:
-        if not isinstance(key, str):
-            raise ConfigError(f"classifier_options keys must be strings, got {key!r}")
+    for name in ("classifier_options", "planner_options"):
+        for key in getattr(config, name):
+            if not isinstance(key, str):
+                raise ConfigError(f"{name} keys must be strings, got {key!r}")
 
 
 def _allowed(hint: Any) -> list[type]:

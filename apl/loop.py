@@ -92,10 +92,9 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         else {}
     )
     domain: Domain = registry.create("domains", config.domain, **domain_options)
-    options: dict[str, Any] = {}
-    if config.planner == "command":
-        options = {"command": config.planner_command, "memory_mb": config.planner_memory_mb}
-    task_planner: TaskPlanner = registry.create("planners", config.planner, **options)
+    task_planner: TaskPlanner = registry.create(
+        "planners", config.planner, **config.planner_options
+    )
     factory = classifier_factory(
         registry, config.classifier, fit_timeout=config.fit_timeout, **config.classifier_options
     )

@@ -30,6 +30,7 @@ stopped half-way keeps every cell it finished.
 
 from __future__ import annotations
 
+import json
 import re
 import time
 import traceback
@@ -154,14 +155,21 @@ def _check_existing(cell: Cell) -> None:
 
 
 def check_plugins(cells: Sequence[Cell], registry: Registry) -> None:
-    """Load every domain, classifier and planner the cells name, so a typo fails now."""
+    """Load every domain, classifier and planner the cells name, and build each planner
+    with its options, so that a typo fails now, not in every cell."""
     for group, names in (
         ("domains", {c.config.domain for c in cells}),
         ("classifiers", {c.config.classifier for c in cells}),
-        ("planners", {c.config.planner for c in cells}),
     ):
         for name in sorted(names):
             registry.load(group, name)
+    built: set[str] = set()
+    for cell in cells:
+        config = cell.config
+        spec = json.dumps([config.planner, dict(config.planner_options)], sort_keys=True)
+        if spec not in built:
+            registry.create("planners", config.planner, **config.planner_options)
+            built.add(spec)
 
 
 # -- in the worker -----------------------------------------------------------------------

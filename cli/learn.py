@@ -12,16 +12,22 @@ from apl.config import APPROACHES, EXPERTS, LearnConfig
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
-from .options import fixed_choice, from_command_line, learn_option, plugin_choice
+from .options import (
+    PLANNER_FLAGS,
+    PlannerCommandOption,
+    PlannerMemoryOption,
+    fixed_choice,
+    from_command_line,
+    learn_option,
+    plugin_choice,
+    with_planner_flags,
+)
 
 #: learn's parameters that set LearnConfig keys, and the keys
-_KEYS = {
-    **{k: k for k in ("domain", "approach", "explorer", "query_policy", "classifier", "planner",
-                      "planner_command", "seed", "transitions", "eval_every", "eval_tasks",
-                      "timeout", "n_abstract", "n_samples", "max_samples", "max_episodes",
-                      "label_noise", "transition_noise", "expert")},
-    "planner_memory": "planner_memory_mb",
-}  # fmt: skip
+_KEYS = {k: k for k in ("domain", "approach", "explorer", "query_policy", "classifier",
+                        "planner", "seed", "transitions", "eval_every", "eval_tasks", "timeout",
+                        "n_abstract", "n_samples", "max_samples", "max_episodes", "label_noise",
+                        "transition_noise", "expert")}  # fmt: skip
 
 
 @app.command()
@@ -41,14 +47,8 @@ def learn(
         "classifier", **plugin_choice("classifiers", "Predicate classifier")
     ),
     planner: str = learn_option("planner", **plugin_choice("planners", "Task planner")),
-    planner_command: str | None = learn_option(
-        "planner_command", help="Template for --planner command."
-    ),
-    planner_memory: int | None = learn_option(
-        "planner_memory_mb",
-        "--planner-memory",
-        help="Memory cap in MiB of --planner command's process.",
-    ),
+    planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
+    planner_memory: int | None = PlannerMemoryOption,
     seed: int = learn_option("seed", help="Seed of everything random."),
     transitions: int = learn_option("transitions", help="Exploration budget in transitions."),
     eval_every: int = learn_option("eval_every", help="Evaluate every this many episodes."),
@@ -82,8 +82,9 @@ def learn(
 
     given = from_command_line(ctx, _KEYS)
     if resume is not None:
-        spelled = {"eval_tasks": "--tasks", "planner_memory_mb": "--planner-memory"}
-        flags = [spelled.get(k, f"--{k.replace('_', '-')}") for k in given]
+        given_params = [*given, *(p for p in PLANNER_FLAGS if ctx.params.get(p) is not None)]
+        spelled = {"eval_tasks": "--tasks"}
+        flags = [spelled.get(k, f"--{k.replace('_', '-')}") for k in given_params]
         flags += [f for f, v in (("--config", config), ("--out", out)) if v is not None]
         if flags:
             fail(
@@ -93,7 +94,7 @@ def learn(
         cfg, run_dir = None, resume
     else:
         base = LearnConfig.from_toml(config).to_json() if config is not None else {}
-        cfg = LearnConfig.from_mapping({**base, **given})
+        cfg = LearnConfig.from_mapping(with_planner_flags(ctx, {**base, **given}))
         run_dir = out or Path("runs") / f"{cfg.domain}-{cfg.approach}-s{cfg.seed}"
     with open_run(run_dir, registry(plugins), cfg) as run:  # cfg None: resume run_dir
         cfg = run.config

@@ -86,3 +86,33 @@ def from_command_line(ctx: typer.Context, keys: Mapping[str, str]) -> dict[str, 
         for param, key in keys.items()
         if getattr(sources[param], "name", "DEFAULT") != "DEFAULT"
     }
+
+
+#: the planner options that have flags of their own (``--planner-command``,
+#: ``--planner-memory``): parameter name -> option of the ``command`` planner
+PLANNER_FLAGS = {"planner_command": "command", "planner_memory": "memory_mb"}
+PlannerCommandOption = typer.Option(
+    None,
+    "--planner-command",
+    help="Command template for --planner command: TOOL {domain} {problem} {plan}.",
+)
+PlannerMemoryOption = typer.Option(
+    None, "--planner-memory", min=1, help="Memory cap in MiB of --planner command's process."
+)
+
+
+def planner_flags(ctx: typer.Context) -> dict[str, Any]:
+    """``{planner option: value}`` for each of :data:`PLANNER_FLAGS` the command line gave."""
+    return {
+        option: ctx.params[param]
+        for param, option in PLANNER_FLAGS.items()
+        if ctx.params.get(param) is not None
+    }
+
+
+def with_planner_flags(ctx: typer.Context, config: Mapping[str, Any]) -> dict[str, Any]:
+    """``config`` (LearnConfig keys) with the planner flags given, over its planner_options."""
+    given = planner_flags(ctx)
+    if not given:
+        return dict(config)
+    return {**config, "planner_options": {**config.get("planner_options", {}), **given}}

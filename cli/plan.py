@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -18,7 +19,7 @@ from apl.structs import Task
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
-from .options import plugin_choice
+from .options import PlannerCommandOption, PlannerMemoryOption, planner_flags, plugin_choice
 
 #: the paper's planning settings, whose values the options default to
 _PLANNING = BilevelConfig()
@@ -31,15 +32,9 @@ def make_domain(reg: Registry, name: str) -> Domain:
     return domain
 
 
-def make_planner(
-    reg: Registry, name: str, command: str | None, memory_mb: int | None = None
-) -> TaskPlanner:
-    if name == "command" and command is None:
-        fail("the command planner needs --planner-command 'TOOL {domain} {problem} {plan}'")
-    if memory_mb is not None and name != "command":
-        fail("--planner-memory caps the command planner's process; give --planner command")
-    options = {"command": command, "memory_mb": memory_mb} if name == "command" else {}
-    planner: TaskPlanner = reg.create("planners", name, **options)
+def make_planner(reg: Registry, name: str, options: dict[str, Any] | None = None) -> TaskPlanner:
+    """The planner plugin ``name`` with ``options``; one it refuses is an error naming it."""
+    planner: TaskPlanner = reg.create("planners", name, **(options or {}))
     return planner
 
 
@@ -59,6 +54,7 @@ def oracle_planner(domain: Domain, planner: TaskPlanner, config: BilevelConfig) 
 
 @app.command()
 def plan(
+    ctx: typer.Context,
     domain: str = typer.Option("pickplace1d", **plugin_choice("domains", "Domain to plan in")),
     oracle: bool = typer.Option(False, "--oracle", help="Plan with the reference abstractions."),
     run: Path = typer.Option(None, "--run", help="Plan with the models of this learning run."),
@@ -66,12 +62,8 @@ def plan(
         None, help="With --run: plan with this (edited) PDDL domain instead of the learned one."
     ),
     planner: str = typer.Option("portfolio", **plugin_choice("planners", "Task planner")),
-    planner_command: str = typer.Option(
-        None, help="Command template for --planner command: TOOL {domain} {problem} {plan}."
-    ),
-    planner_memory: int = typer.Option(
-        None, "--planner-memory", min=1, help="Memory cap in MiB of --planner command's process."
-    ),
+    planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
+    planner_memory: int | None = PlannerMemoryOption,
     tasks: int = typer.Option(50, min=1, help="Number of evaluation tasks."),
     seed: int = typer.Option(0, help="Seed of the evaluation task stream and the samplers."),
     timeout: float = typer.Option(_PLANNING.timeout, min=0.001, help="Seconds per task."),
@@ -100,7 +92,7 @@ def plan(
     if domain_file is not None and run is None:
         fail("--domain-file needs --run RUN: its operators need that run's predicates and samplers")
     reg = registry(plugins)
-    task_planner = make_planner(reg, planner, planner_command, planner_memory)
+    task_planner = make_planner(reg, planner, planner_flags(ctx))
     config = BilevelConfig(n_abstract, n_samples, timeout, max_samples)
     if run is not None:
         from apl.loop import learned_planner

@@ -62,9 +62,7 @@ def render(
     else:
         from apl.loop import learned_planner  # torch: seconds to import
 
-        dom, bilevel = learned_planner(
-            run, reg, make_planner(reg, "portfolio", None), BilevelConfig()
-        )
+        dom, bilevel = learned_planner(run, reg, make_planner(reg, "portfolio"), BilevelConfig())
     chosen = dom.sample_tasks(split, task + 1, seed)[task]
     if out is not None:
         save_png(dom.render(chosen.init), out)

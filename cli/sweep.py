@@ -17,7 +17,15 @@ from apl.config import APPROACHES, PAPER_APPROACHES, LearnConfig
 
 from .app import app
 from .common import PluginsOption, registry
-from .options import from_command_line, learn_option, plugin_choice, plugin_names
+from .options import (
+    PlannerCommandOption,
+    PlannerMemoryOption,
+    from_command_line,
+    learn_option,
+    plugin_choice,
+    plugin_names,
+    with_planner_flags,
+)
 
 if TYPE_CHECKING:
     from apl.sweep import Cell, Status
@@ -25,7 +33,7 @@ if TYPE_CHECKING:
 
 #: sweep's parameters that set LearnConfig keys, each named as its key
 _KEYS = ("transitions", "eval_every", "eval_tasks", "max_episodes", "classifier", "planner",
-         "planner_command", "label_noise", "transition_noise")  # fmt: skip
+         "label_noise", "transition_noise")  # fmt: skip
 
 
 @app.command()
@@ -65,9 +73,8 @@ def sweep(
         "classifier", **plugin_choice("classifiers", "Predicate classifier")
     ),
     planner: str = learn_option("planner", **plugin_choice("planners", "Task planner")),
-    planner_command: str | None = learn_option(
-        "planner_command", help="Template for --planner command."
-    ),
+    planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
+    planner_memory: int | None = PlannerMemoryOption,
     label_noise: float = learn_option(
         "label_noise", help="Flip each expert answer with this probability."
     ),
@@ -101,7 +108,7 @@ def sweep(
         parse_list("domain", domains),
         parse_list("approach", approaches),
         parse_seeds(seeds),
-        {**base, **given},
+        with_planner_flags(ctx, {**base, **given}),
         out,
     )
     plugin_dirs = [str(p.resolve()) for p in plugins or []]

@@ -107,8 +107,6 @@ OUT_OF_RANGE: list[tuple[str, Any, str]] = [
     ("query_policy", "greedy", "unknown query policy 'greedy'; choose one of all, bald"),
     ("expert", "robot", "unknown expert 'robot'; choose one of oracle, human"),
     ("domain", "../elsewhere", "domain name '../elsewhere' cannot name a folder"),
-    ("planner", "command", "planner 'command' needs planner_command"),
-    ("planner_memory_mb", 256, "planner_memory_mb caps the command planner's memory"),
 ]  # fmt: skip
 
 
@@ -135,7 +133,15 @@ def test_out_of_range_values_are_refused(
         ('classifier = "ensembel"\n', "unknown classifier 'ensembel'; choose one of"),
         ('domain = "pickplace"\n', "unknown domain 'pickplace'; choose one of"),
         ('planner = "fastdownward"\n', "unknown planner 'fastdownward'; choose one of"),
+        ('planner = "command"\n[planner_options]\ncommand = "fd {domain} {problem}"\n',
+         r"lacks {plan}"),
+        ('planner = "command"\n', "command in a config's planner_options table"),
+        ("[planner_options]\nmemory_mb = 256\n", "planner plugin 'portfolio' rejected its "
+         "options: "),
+        # an older build's keys are still read, as the options they became
         ('planner = "command"\nplanner_command = "fd {domain} {problem}"\n', r"lacks {plan}"),
+        ('planner_command = "fd {domain} {problem} {plan}"\n[planner_options]\ncommand = "x"\n',
+         "give the planner's options in planner_options only, not also as planner_command"),
         ("transitions = \n", "not valid TOML"),
     ],
 )  # fmt: skip
@@ -172,7 +178,8 @@ def test_a_config_file_that_is_not_text_is_refused(tmp_path: Path) -> None:
         (["--seed", "-2"], "seed must be >= 0"),
         (["--label-noise", "2"], "label_noise must lie in [0, 1]"),
         (["--approach", "nope"], "unknown approach 'nope'"),
-        (["--planner", "command"], "planner 'command' needs planner_command"),
+        (["--planner", "command"], "the command planner needs its command"),
+        (["--planner-memory", "256"], "unexpected keyword argument 'memory_mb'"),
         (["--frobnicate"], "No such option: --frobnicate"),
     ],
 )
@@ -196,3 +203,15 @@ def test_resume_refuses_options_it_would_ignore(tmp_path: Path) -> None:
         apl_here("learn", "--resume", tmp_path, "--transitions", "2000", "--tasks", "5")
     )
     assert "--transitions, --tasks would be ignored" in error
+
+
+def test_an_older_builds_planner_keys_become_planner_options() -> None:
+    """Configs written before planner_options (the committed study cells') still read."""
+    old = {"planner": "command", "planner_command": "t {domain} {problem} {plan}",
+           "planner_memory_mb": 64}  # fmt: skip
+    assert LearnConfig.from_mapping(old).planner_options == {
+        "command": "t {domain} {problem} {plan}",
+        "memory_mb": 64,
+    }
+    unset = {"planner_command": None, "planner_memory_mb": None}
+    assert LearnConfig.from_mapping(unset) == LearnConfig()

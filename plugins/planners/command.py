@@ -118,7 +118,14 @@ class CommandPlanner:
 
     name = "command"
 
-    def __init__(self, command: str, memory_mb: int | None = None, multi_plan: bool = False):
+    def __init__(
+        self, command: str | None = None, memory_mb: int | None = None, multi_plan: bool = False
+    ):
+        if command is None:  # a default only to say how to give it
+            raise ValueError(
+                "the command planner needs its command, 'TOOL {domain} {problem} {plan}': "
+                "give --planner-command, or command in a config's planner_options table"
+            )
         try:
             argv = shlex.split(command)
         except ValueError as err:
