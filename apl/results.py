@@ -83,18 +83,18 @@ def missing(run_dir: Path) -> list[str]:
     files = RunDir(run_dir)
     metrics = files.metrics
     if metrics.is_file() and not metrics.read_text().strip():
-        lacking.append("an evaluation in metrics.jsonl")
+        lacking.append(f"an evaluation in {metrics.name}")
     checkpoint = files.checkpoint
     if not checkpoint.is_file():
-        lacking.append("checkpoint.json")
+        lacking.append(checkpoint.name)
     else:
         try:
             done = bool(json.loads(checkpoint.read_text())["progress"]["done"])
         except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError):
-            lacking.append("a readable checkpoint.json")
+            lacking.append(f"a readable {checkpoint.name}")
         else:
             if not done:
-                lacking.append("its end (checkpoint.json says done: false; resume it)")
+                lacking.append(f"its end ({checkpoint.name} says done: false; resume it)")
     return lacking
 
 
