@@ -37,11 +37,19 @@ class WorldView:
     predicates: tuple[Predicate, ...]
     controllers: tuple[Controller, ...]
     simulate: Simulator
+    #: ``simulate`` is a function of its arguments (the domain draws no randomness: its
+    #: ``rng_state()`` is None), so a repeated call may reuse the first one's result
+    deterministic: bool = False
 
     @classmethod
     def of(cls, domain: Domain) -> WorldView:
         return cls(
-            domain.name, domain.types, domain.predicates, domain.controllers, domain.simulate
+            domain.name,
+            domain.types,
+            domain.predicates,
+            domain.controllers,
+            domain.simulate,
+            deterministic=domain.rng_state() is None,
         )
 
 

@@ -153,7 +153,9 @@ def explorer_context(
     def make_planner(models: Models) -> BilevelPlanner:
         return planner_for(world, models, task_planner, bilevel)
 
-    return ExplorerContext(config, world.controllers, world.simulate, make_planner)
+    return ExplorerContext(
+        config, world.controllers, world.simulate, make_planner, world.deterministic
+    )
 
 
 #: the methods apl calls on an explorer and a query policy (the Protocols' members)

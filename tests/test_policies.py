@@ -8,6 +8,7 @@ that the test chooses, so every atom's entropy is known in advance.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import math
@@ -30,7 +31,7 @@ from apl.domains.pickplace1d.world import (
     TARGETS,
 )
 from apl.expert import OracleExpert
-from apl.explore.explorers import Glib, Lookahead
+from apl.explore.explorers import Glib, Lookahead, lookahead
 from apl.explore.query import AskAll, AskNone, AskRandomly, EntropyQuery
 from apl.human import ANSWERS_FILE, HumanExpert, state_key
 from apl.learner import WorldView
@@ -40,10 +41,10 @@ from apl.learning.features import features
 from apl.learning.interpretation import LearnedInterpretation, binary_entropy
 from apl.learning.models import Models
 from apl.loop import Run, build, explorer_context
-from apl.operators import GroundOperator
-from apl.planning.bilevel import BilevelPlanner, BilevelResult
+from apl.operators import GroundOperator, Operator
+from apl.planning.bilevel import BilevelPlanner, BilevelResult, Simulator
 from apl.registry import Registry
-from apl.structs import Action, GroundAtom, Predicate, State, Task
+from apl.structs import Action, Array, GroundAtom, Object, Predicate, State, Task
 
 REGISTRY = Registry.discover(use_env=False)
 DOMAIN = PickPlace1D()
@@ -211,8 +212,10 @@ def test_ask_randomly_at_its_ends_and_its_bounds() -> None:
 class RecordingLookahead(Lookahead):
     """Lookahead that keeps every trajectory it sampled, with the score it gave it."""
 
-    def __init__(self, max_trajs: int) -> None:
-        super().__init__(DOMAIN.controllers, DOMAIN.simulate, max_trajs, max_horizon=2)
+    def __init__(
+        self, max_trajs: int, simulate: Simulator = DOMAIN.simulate, memoize: bool = False
+    ) -> None:
+        super().__init__(DOMAIN.controllers, simulate, max_trajs, max_horizon=2, memoize=memoize)
         self.sampled: list[tuple[list[Action], float]] = []
 
     def _trajectory(
@@ -283,6 +286,66 @@ def test_lookahead_executes_the_highest_entropy_trajectory_it_sampled(seed: int)
     # the rest of the best trajectory is executed before lookahead samples again
     after = DOMAIN.simulate(state, best[0])
     assert explorer.next_action(after, rng) == best[1] and len(explorer.sampled) == 30
+
+
+def repeating_samplers(models: Models) -> Models:
+    """``models`` whose operators' samplers answer a (state, objects) they were asked
+    before with the draw they gave then, so that the trajectories of one plan repeat steps,
+    as Blocks' Pick and Stack (no parameters) do."""
+    draws = np.random.default_rng(7)
+    operators = []
+    for op in models.operators:
+        assert op.sampler is not None
+        given: dict[tuple[object, ...], Array] = {}
+
+        def sample(
+            state: State, objects: Sequence[Object], rng: np.random.Generator, op: Operator = op,
+            given: dict[tuple[object, ...], Array] = given,
+        ) -> Array:  # fmt: skip
+            key = (tuple(state[o].tobytes() for o in state), tuple(objects))
+            if key not in given:
+                assert op.sampler is not None
+                given[key] = op.sampler(state, objects, draws)
+            return given[key]
+
+        operators.append(op.with_sampler(sample))
+    return dataclasses.replace(models, operators=tuple(operators))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_memoized_lookahead_samples_the_same_trajectories_simulating_each_step_once(
+    seed: int,
+) -> None:
+    """A deterministic domain's lookahead (memoize, from ExplorerContext.deterministic)
+    reuses a step another trajectory of the same plan took; what it samples, scores and
+    executes is unchanged."""
+    state = hand_empty_state()
+    seen: dict[bool, tuple[list[tuple[list[Action], float]], list[Action], int, int]] = {}
+    for memoize in (False, True):
+        models = repeating_samplers(models_with(varying()))
+        steps: list[tuple[object, ...]] = []
+
+        def simulate(s: State, a: Action, steps: list[tuple[object, ...]] = steps) -> State:
+            steps.append((tuple(s[o].tobytes() for o in s), a))
+            return DOMAIN.simulate(s, a)
+
+        explorer = RecordingLookahead(30, simulate, memoize)
+        plan = explorer.plan(state, models, np.random.default_rng(seed))
+        seen[memoize] = (explorer.sampled, plan, len(steps), len(set(steps)))
+    (sampled, plan, calls, distinct), (memo_sampled, memo_plan, memo_calls, _) = seen.values()
+    assert memo_sampled == sampled and memo_plan == plan and plan
+    assert memo_calls == distinct < calls
+
+
+@pytest.mark.parametrize(("noise", "memoize"), [(0.0, True), (0.1, False)])
+def test_lookahead_memoizes_only_where_the_simulator_draws_no_randomness(
+    noise: float, memoize: bool
+) -> None:
+    """PickPlace1D with transition noise draws from a generator at each step: the same
+    action from the same state may end elsewhere, so its steps are never reused."""
+    world = WorldView.of(PickPlace1D(transition_noise=noise))
+    context = explorer_context(LearnConfig(), world, REGISTRY.create("planners", "pyperplan"))
+    assert lookahead(context=context).memoize is memoize
 
 
 def test_lookahead_takes_a_random_action_when_no_operator_applies() -> None:

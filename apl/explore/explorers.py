@@ -35,6 +35,7 @@ import numpy as np
 
 from apl.abstraction import abstract, all_ground_atoms
 from apl.config import LearnConfig
+from apl.learning.classifier import FloatArray
 from apl.learning.interpretation import binary_entropy
 from apl.learning.models import Models
 from apl.operators import GroundOperator, ground_operators, typed_tuples
@@ -64,13 +65,15 @@ class ExplorerContext:
     ``config`` carries the settings (``max_trajs``, ``max_horizon``, ``glib_goals``, ...);
     ``make_planner(models)`` is a bilevel planner over those models with the run's task
     planner, ``glib_max_samples`` refinement samples and at most ``glib_timeout`` seconds
-    per plan, for explorers that plan to goals of their own.
+    per plan, for explorers that plan to goals of their own. ``deterministic`` says that
+    ``simulate`` is a function of its arguments, so an explorer may reuse a result.
     """
 
     config: LearnConfig
     controllers: tuple[Controller, ...]
     simulate: Simulator
     make_planner: Callable[[Models], BilevelPlanner]
+    deterministic: bool = False
 
 
 class ExplorerFactory(Protocol):
@@ -134,7 +137,15 @@ class _PlanFollower:
 
 
 class Lookahead(_PlanFollower):
-    """Algorithm 1: sampled trajectories scored by the entropy of the states they visit."""
+    """Algorithm 1: sampled trajectories scored by the entropy of the states they visit.
+
+    With ``memoize`` (for a deterministic simulator), a step that one of the same plan's
+    trajectories already took, the same action from the same state, reuses that step's
+    next state and probabilities instead of simulating and classifying again. The sampled
+    trajectories, and so the plan, are the same either way. In Blocks most actions have
+    no continuous parameters (Pick, Stack), so 73-83% of a late run's lookahead steps
+    repeat one; in Two Rooms 25-55%; in PickPlace1D almost none (docs/performance.md).
+    """
 
     def __init__(
         self,
@@ -143,6 +154,7 @@ class Lookahead(_PlanFollower):
         max_trajs: int = 100,
         max_horizon: int = 2,
         max_resamples: int = 10,
+        memoize: bool = False,
     ) -> None:
         super().__init__(controllers)
         if max_trajs < 1 or max_horizon < 1:
@@ -151,6 +163,8 @@ class Lookahead(_PlanFollower):
         self.max_trajs = max_trajs
         self.max_horizon = max_horizon
         self.max_resamples = max_resamples
+        self.memoize = memoize
+        self._steps: dict[tuple[object, ...], _Step] = {}
 
     def plan(self, state: State, models: Models, rng: np.random.Generator) -> list[Action]:
         ground = ground_operators(models.operators, state.objects)
@@ -158,11 +172,28 @@ class Lookahead(_PlanFollower):
         start = abstract(state, models.predicates, models.interpretation)
         best: list[Action] = []
         best_score = -np.inf
+        self._steps = {}  # one plan's steps: the models change between plans
         for _ in range(self.max_trajs):
             actions, score = self._trajectory(state, start, ground, atoms, models, rng)
             if actions and score > best_score:
                 best, best_score = actions, score
+        self._steps = {}
         return best
+
+    def _step(self, state: State, action: Action) -> _Step:
+        """The simulated step, reused when memoizing and this plan took it already."""
+        if not self.memoize:
+            return _Step(self.simulate(state, action))
+        key = (
+            tuple((obj, state[obj].tobytes()) for obj in state),
+            action.controller.name,
+            action.objects,
+            action.params,
+        )
+        step = self._steps.get(key)
+        if step is None:
+            step = self._steps[key] = _Step(self.simulate(state, action))
+        return step
 
     def _trajectory(
         self,
@@ -187,17 +218,27 @@ class Lookahead(_PlanFollower):
             op = applicable[int(rng.integers(len(applicable)))]
             for _ in range(self.max_resamples):  # an action that changes nothing teaches nothing
                 action = op.sample_action(state, rng)
-                nxt = self.simulate(state, action)
-                if not nxt.allclose(state):
+                step = self._step(state, action)
+                if not step.state.allclose(state):
                     break
             else:
                 break
-            state = nxt
+            state = step.state
             actions.append(action)
-            proba = models.interpretation.proba(state, atoms)
+            if step.proba is None:
+                step.proba = models.interpretation.proba(state, atoms)
+            proba = step.proba
             score += float(binary_entropy(proba).sum())
             current = frozenset(a for a, p in zip(atoms, proba, strict=True) if p > 0.5)
         return actions, score
+
+
+@dataclass
+class _Step:
+    """A simulated lookahead step: the next state and, once scored, its probabilities."""
+
+    state: State
+    proba: FloatArray | None = None
 
 
 class Glib(_PlanFollower):
@@ -280,7 +321,13 @@ class Hybrid(_PlanFollower):
 def lookahead(*, context: ExplorerContext) -> Lookahead:
     """The paper's explorer, with the config's ``max_trajs`` and ``max_horizon``."""
     config = context.config
-    return Lookahead(context.controllers, context.simulate, config.max_trajs, config.max_horizon)
+    return Lookahead(
+        context.controllers,
+        context.simulate,
+        config.max_trajs,
+        config.max_horizon,
+        memoize=context.deterministic,
+    )
 
 
 def glib(*, context: ExplorerContext) -> Glib:
