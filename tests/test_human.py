@@ -26,6 +26,9 @@ def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, 
     type Ctrl-C. Returns (exit code, atoms asked)."""
     pid, master = pty.fork()
     if pid == 0:  # the child: its terminal is the pty, so Ctrl-C becomes SIGINT
+        # as a user's interactive shell gives it; a suite started in the background by a
+        # shell without job control (`pytest &`) passes SIGINT on ignored
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.execv(sys.executable, [sys.executable, "-m", "apl.cli.main", *args])
     asked: list[bytes] = []
     buffer = b""

@@ -11,6 +11,8 @@ still interrupts apl.
 
 from __future__ import annotations
 
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -91,6 +93,19 @@ def test_an_unknown_name_names_the_plugin_files_that_failed(
     assert not out.exists()
 
 
+@pytest.fixture
+def ctrl_c_interrupts() -> Iterator[None]:
+    """SIGINT raises KeyboardInterrupt, as in a terminal. A suite started in the background
+    by a shell without job control (``pytest &``) runs with SIGINT ignored, which apl
+    rightly keeps: then there is no Ctrl-C to test."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@pytest.mark.usefixtures("ctrl_c_interrupts")
 def test_a_real_ctrl_c_during_a_plugin_import_still_interrupts(tmp_path: Path) -> None:
     """The user's SIGINT arrives while a plugin file is importing: apl stops with its
     interrupted line (exit 130); the plugin is not blamed for it."""
