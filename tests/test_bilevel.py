@@ -15,7 +15,7 @@ from apl.pddl.writer import domain_pddl, problem_pddl
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
-from apl.planning.planner import PlanResult, PlanStatus
+from apl.planning.planner import PlanResult, PlanStatus, StreamingPlanner, TaskPlanner
 from apl.registry import Registry
 from apl.structs import Controller, Object, Predicate, State, Task, Type, Variable
 from apl.testing.planners import validate_plan
@@ -218,3 +218,49 @@ def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock() -> None:
         assert result.metrics["samples"] == budget
         assert "timed_out" not in result.metrics
         assert f"all {budget} refinement samples used" in result.reason
+
+
+class _Whole:
+    """A streaming planner seen through ``solve`` alone: every plan found before any is
+    refined, as for a planner without ``stream``."""
+
+    def __init__(self, planner: TaskPlanner) -> None:
+        self.planner = planner
+        self.name = planner.name
+        self.multi_plan = planner.multi_plan
+
+    def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
+        return self.planner.solve(domain, problem, max_plans=max_plans, timeout=timeout)
+
+
+def test_streamed_sketches_are_refined_as_found_with_the_same_outcomes() -> None:
+    """The portfolio streams pyperplan's plans: the bilevel planner refines each before
+    the next is searched for, and stops the search once one refines. One sample per
+    parametrised step makes first sketches fail, so later ones are searched for too."""
+    domain = PickPlace1D()
+    streaming = REGISTRY.create("planners", "portfolio")
+    assert isinstance(streaming, StreamingPlanner)
+    results = {}
+    for planner in (streaming, _Whole(streaming)):
+        bilevel = oracle(domain, planner, n_samples=1, max_samples=6, timeout=60.0)
+        results[planner.name, isinstance(planner, StreamingPlanner)] = [
+            bilevel.plan(task, np.random.default_rng(i))
+            for i, task in enumerate(domain.sample_tasks("test", 12, seed=0))
+        ]
+    streamed, whole = results[("portfolio", True)], results[("portfolio", False)]
+    for a, b in zip(streamed, whole, strict=True):
+        assert (a.solved, a.actions, a.sketch, a.reason) == (
+            b.solved,
+            b.actions,
+            b.sketch,
+            b.reason,
+        )
+        assert (a.metrics["sketches_tried"], a.metrics["samples"]) == (
+            b.metrics["sketches_tried"],
+            b.metrics["samples"],
+        )
+        assert a.metrics["planner_nodes_expanded"] <= b.metrics["planner_nodes_expanded"]
+    assert any(r.metrics["sketches_tried"] > 1 for r in whole), "no first sketch failed"
+    assert sum(r.solved for r in whole) >= 3, "too few tasks refined to compare"
+    work = [sum(r.metrics["planner_work"] for r in rs) for rs in (streamed, whole)]
+    assert work[0] < work[1], work

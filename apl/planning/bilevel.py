@@ -23,7 +23,7 @@ that return several (pyperplan's A* generator, SymK's top-k) give up to ``n_abst
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +34,7 @@ from apl.operators import GroundOperator, Operator, operators_by_name
 from apl.pddl.writer import domain_pddl, pddl_name, problem_pddl
 from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
-from apl.planning.planner import PlanResult, PlanStatus, TaskPlanner
+from apl.planning.planner import PlanResult, PlanStatus, PlanStream, StreamingPlanner, TaskPlanner
 from apl.structs import Action, GroundAtom, Object, Predicate, State, Task, Type
 
 
@@ -215,6 +215,18 @@ class BilevelPlanner:
                 problem = problem_pddl(
                     self.domain_name, name, task.objects, compiled.init, compiled.goal
                 )
+            if isinstance(self.planner, StreamingPlanner) and calls == 1:
+                stream = self.planner.stream(
+                    domain, problem, max_plans=self.config.n_abstract, timeout=remaining
+                )
+                result = yield from _streamed(stream, metrics)
+                if result.status == PlanStatus.SOLVED and result.plans:
+                    return  # its plans went by as they were found
+                if result.status == PlanStatus.SOLVED:
+                    yield PlanResult(PlanStatus.ERROR, message="reported solved but gave no plan")
+                else:
+                    yield result
+                return
             began = time.perf_counter()
             result = self.planner.solve(
                 domain, problem, max_plans=self.config.n_abstract, timeout=remaining
@@ -284,6 +296,26 @@ class BilevelPlanner:
                 states[i + 1] = nxt
                 i += 1
         return [a for a in actions if a is not None], samples
+
+
+def _streamed(
+    stream: PlanStream, metrics: dict[str, float]
+) -> Generator[list[str], None, PlanResult]:
+    """The plans of a streaming planner's one call, as they come; ``metrics`` gets the time
+    spent in the planner and its metrics so far (so a search stopped early, once a sketch
+    refined, reports the work it did), and the stream's result is returned."""
+    while True:
+        began = time.perf_counter()
+        try:
+            plan, so_far = next(stream)
+        except StopIteration as done:
+            metrics["task_plan_s"] += time.perf_counter() - began
+            result: PlanResult = done.value
+            metrics.update({f"planner_{k}": float(v) for k, v in result.metrics.items()})
+            return result
+        metrics["task_plan_s"] += time.perf_counter() - began
+        metrics.update({f"planner_{k}": float(v) for k, v in so_far.items()})
+        yield plan
 
 
 def _subgoals(

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from numbers import Real
 
-from apl.planning.planner import PlanResult, PlanStatus, TaskPlanner
+from apl.planning.planner import PlanResult, PlanStatus, StreamingPlanner, TaskPlanner
 
 DOMAIN = """(define (domain apl-check)
   (:requirements :strips :typing)
@@ -199,6 +199,7 @@ class _Checker:
             ("unsolvable", self.unsolvable),
             ("bad_input", self.bad_input),
             ("timeout", self.timeout),
+            ("stream", self.stream),
         ):
             self.check = name
             check()
@@ -243,6 +244,29 @@ class _Checker:
             f"a task too big for 1 s gave {result.status.value}: {result.message}",
         )
 
+    def stream(self) -> None:
+        """A streaming planner's stream yields, one by one, the plans solve returns."""
+        if not isinstance(self.planner, StreamingPlanner):
+            return
+        for problem, max_plans in ((SOLVABLE, 3), (UNSOLVABLE, 2), (MALFORMED, 1)):
+            whole = self.solve(DOMAIN, problem, max_plans, _TIMEOUT)
+            stream = self.planner.stream(DOMAIN, problem, max_plans=max_plans, timeout=_TIMEOUT)
+            yielded = []
+            while True:
+                try:
+                    plan, metrics = next(stream)
+                except StopIteration as done:
+                    result = done.value
+                    break
+                self.require(isinstance(metrics, dict), "a streamed plan comes without metrics")
+                yielded.append(plan)
+            self.result_types(result)
+            self.require(
+                (result.status, result.plans, yielded) == (whole.status, whole.plans, whole.plans),
+                f"the stream gave {result.status.value} with {yielded}, solve "
+                f"{whole.status.value} with {whole.plans}",
+            )
+
 
 def check_planner(planner: TaskPlanner) -> None:
     """Run every sub-check on ``planner``; raise AssertionError naming the first that fails.
@@ -251,7 +275,8 @@ def check_planner(planner: TaskPlanner) -> None:
     ``max_plans`` (never more plans than asked, no duplicates), ``multi_plan`` (a multi-plan
     planner gives >1 valid plan, best first), ``unsolvable`` (no plan for a task without
     one), ``bad_input`` (malformed PDDL gives ERROR with a message, not an exception) and
-    ``timeout`` (returns near a 1 s timeout). Every result is also checked for types: a
+    ``timeout`` (returns near a 1 s timeout), and for a streaming planner ``stream`` (its
+    stream yields the plans ``solve`` returns, in order). Every result is also checked for types: a
     PlanStatus, lists of str, numeric metrics.
     """
     _Checker(planner).run()

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 
-from apl.planning.planner import PlanResult, PlanStatus
+from apl.planning.planner import PlanResult, PlanStatus, PlanStream, solve_by_streaming
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.plugins.planners.symk import SymkPlanner
 
@@ -44,8 +44,15 @@ class PortfolioPlanner:
         self.then = SymkPlanner()
 
     def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
+        return solve_by_streaming(
+            self.stream(domain, problem, max_plans=max_plans, timeout=timeout)
+        )
+
+    def stream(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanStream:
+        """pyperplan's plans as it finds them; SymK's, all at once, if pyperplan ran out
+        of work before its first."""
         start = time.perf_counter()
-        result = self.first.solve(domain, problem, max_plans=max_plans, timeout=timeout)
+        result = yield from self.first.stream(domain, problem, max_plans=max_plans, timeout=timeout)
         if result.status is not PlanStatus.BUDGET:
             return result
         left = timeout - (time.perf_counter() - start)
@@ -55,4 +62,6 @@ class PortfolioPlanner:
         metrics = {f"pyperplan_{k}": v for k, v in result.metrics.items()} | second.metrics
         metrics["plan_time_s"] = time.perf_counter() - start
         metrics["fallbacks"] = 1.0
+        for plan in second.plans:
+            yield plan, metrics
         return PlanResult(second.status, second.plans, metrics, second.message)

@@ -20,7 +20,7 @@ from pyperplan.pddl.parser import Parser
 from pyperplan.search.searchspace import SearchNode, make_child_node, make_root_node
 from pyperplan.task import Task
 
-from apl.planning.planner import PlanResult, PlanStatus
+from apl.planning.planner import PlanResult, PlanStatus, PlanStream, solve_by_streaming
 
 _INF = float("inf")
 
@@ -136,6 +136,12 @@ class PyperplanPlanner:
 
     def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
         """Ground, then take the first ``max_plans`` plans the A* generator yields in time."""
+        return solve_by_streaming(
+            self.stream(domain, problem, max_plans=max_plans, timeout=timeout)
+        )
+
+    def stream(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanStream:
+        """What :meth:`solve` finds, each plan handed over as the A* generator yields it."""
         if max_plans < 1:
             raise ValueError(f"max_plans must be at least 1, got {max_plans}")
         start = time.perf_counter()
@@ -148,26 +154,34 @@ class PyperplanPlanner:
                 metrics={"plan_time_s": time.perf_counter() - start},
             )
         search = _Search(task, max_plans, start + timeout, self.max_work)
-        plans = list(itertools.islice(search.plans(), max_plans))
-        metrics: dict[str, float] = {
-            "plan_time_s": time.perf_counter() - start,
-            "nodes_expanded": search.nodes_expanded,
-            "nodes_generated": search.nodes_generated,
-            "operators": len(task.operators),
-            "work": search.work,
-        }
+
+        def metrics() -> dict[str, float]:
+            return {
+                "plan_time_s": time.perf_counter() - start,
+                "nodes_expanded": search.nodes_expanded,
+                "nodes_generated": search.nodes_generated,
+                "operators": len(task.operators),
+                "work": search.work,
+            }
+
+        plans = []
+        for plan in itertools.islice(search.plans(), max_plans):
+            plans.append(plan)
+            yield plan, metrics()
         if plans:
-            return PlanResult(PlanStatus.SOLVED, plans=plans, metrics=metrics)
+            return PlanResult(PlanStatus.SOLVED, plans=plans, metrics=metrics())
         if search.timed_out:
             return PlanResult(
-                PlanStatus.TIMEOUT, metrics=metrics, message=f"no plan within {timeout:g} s"
+                PlanStatus.TIMEOUT, metrics=metrics(), message=f"no plan within {timeout:g} s"
             )
         if search.out_of_work:
             return PlanResult(
                 PlanStatus.BUDGET,
-                metrics=metrics,
+                metrics=metrics(),
                 message=f"no plan within a search budget of {self.max_work} (max_work)",
             )
         return PlanResult(
-            PlanStatus.UNSOLVABLE, metrics=metrics, message="search space exhausted without a plan"
+            PlanStatus.UNSOLVABLE,
+            metrics=metrics(),
+            message="search space exhausted without a plan",
         )
