@@ -102,7 +102,7 @@ def test_render_writes_a_picture_and_an_animation(tmp_path: Path) -> None:
     with Image.open(png) as image:
         assert image.size[0] > 100 and image.size[1] > 100
     with Image.open(gif) as anim:
-        assert anim.n_frames >= 2
+        assert getattr(anim, "n_frames", 1) >= 2  # a GIF's frames
 
 
 def test_render_needs_an_output() -> None:

@@ -105,7 +105,8 @@ def test_render_run_animates_the_learned_plan(run_dir: Path, tmp_path: Path) -> 
     planned = apl_here("plan", "--run", run_dir, "--tasks", "2", "--json")
     plan = json.loads(planned.stdout)["outcomes"][1]["plan"]
     with Image.open(gif) as animation:
-        assert animation.n_frames == len(plan) + 1
+        assert getattr(animation, "n_frames", 1) == len(plan) + 1  # a GIF's frames
         width, height = animation.size
         caption = animation.convert("L").crop((0, 240, width, height))  # under the 240-px frame
-        assert height > 240 and caption.getextrema()[0] < 100  # dark text on the white band
+        darkest = caption.getextrema()[0]  # an "L" image's extrema: (min, max)
+        assert height > 240 and isinstance(darkest, int) and darkest < 100  # dark text, white band

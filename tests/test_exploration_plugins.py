@@ -119,7 +119,8 @@ class Counting:
     [
         (policy(lambda s, atoms, i, rng: tuple(atoms)), "subset"),
         (policy(lambda s, atoms, i, rng: list(atoms[:1]) * 2), "subset"),
-        (policy(lambda s, atoms, i, rng: [atoms.pop()] if atoms else []), "subset"),
+        # pops from the list it was offered, on purpose (mypy sees only a Sequence)
+        (policy(lambda s, atoms, i, rng: [atoms.pop()] if atoms else []), "subset"),  # type: ignore[attr-defined]
         (policy(lambda s, atoms, i, rng: [atoms[0]] if atoms else None), "empty"),
         (lambda *, context: Counting(), "stateless"),
         (policy(lambda s, atoms, i, rng: list(atoms) if np.random.rand() < 0.5 else []),

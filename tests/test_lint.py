@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = ["apl", "domains", "plugins", "cli"]
+SOURCES = ["apl", "domains", "plugins", "cli", "tests", "bench"]
 
 
 def _tool(name: str) -> str:

@@ -102,6 +102,7 @@ def test_the_learner_sees_the_expert_only_through_answers(tmp_path: Path) -> Non
         "predicates",
         "controllers",
         "simulate",
+        "deterministic",  # whether simulate draws randomness: nothing of the expert's
     }
     registry = Registry.discover(use_env=False)
     registry.entries["domains"]["watched"] = _WatchedPickPlace
@@ -193,7 +194,9 @@ def test_the_query_cost_curve_has_every_episode_and_survives_a_resume(tmp_path: 
     lines = metrics(tmp_path / "whole")
     assert len(seen) >= 4 and len(lines) < len(seen)  # some episodes were not evaluated
     assert any("query_cost_between" in line for line in lines)
-    xs, ys = load_run(tmp_path / "whole").series("query_cost")
+    whole = load_run(tmp_path / "whole")
+    assert whole is not None
+    xs, ys = whole.series("query_cost")
     points = [(int(x), int(y)) for x, y in zip(xs, ys, strict=True)]
     assert points == [(0, lines[0]["query_cost"]), *seen]
 

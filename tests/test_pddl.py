@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -97,8 +98,8 @@ def test_keywords_are_escaped_and_names_round_trip() -> None:
     ],
 )
 def test_bad_pddl_is_refused_with_one_clear_line(
-    texts: tuple[str, list[str]], edit, message
-) -> None:  # type: ignore[no-untyped-def]
+    texts: tuple[str, list[str]], edit: Callable[[str], str], message: str
+) -> None:
     d = PickPlace1D()
     with pytest.raises(PDDLError, match=message) as info:
         read_domain(

@@ -136,7 +136,7 @@ def _mutations(name: str, data: bytes, count: int, seed: int) -> list[tuple[str,
     """``count`` (mutator, damaged bytes) pairs for the file ``name``, each differing from it."""
     rng = np.random.default_rng(seed)
     kinds = list(MUTATORS) if name != "domain.pddl" else ["truncate", "overwrite"]
-    found = []
+    found: list[tuple[str, bytes]] = []
     while len(found) < count:
         kind = kinds[int(rng.integers(len(kinds)))]
         damaged = MUTATORS[kind](name, data, rng)

@@ -211,7 +211,7 @@ def test_snapshots_follow_the_schedule_and_hold_the_grid(tmp_path: Path) -> None
     dataset.add(state, COVERS(BLOCKS[0], TARGETS[0]), True)  # both classes present
     knn = "sklearn:sklearn.neighbors.KNeighborsClassifier"
     factory = classifier_factory(Registry.discover(), knn)
-    models = Models((COVERS,), train_classifiers(dataset, [COVERS], factory, 0), [], dataset)
+    models = Models((COVERS,), train_classifiers(dataset, [COVERS], factory, 0), (), dataset)
     domain = PickPlace1D()
     for episode in (0, 1, 3, 5):
         save_snapshot(tmp_path, episode, models, domain)
