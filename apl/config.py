@@ -101,6 +101,8 @@ class LearnConfig:
     #: evaluate in a forked child beside the next episode (same results, less wall time)
     background_eval: bool = True
     demos: int = 50
+    #: planning CPU seconds per evaluation task; the wall clock stops one at 5x that
+    #: (apl.planning.clock)
     timeout: float = 10.0
     n_abstract: int = 8
     n_samples: int = 10

@@ -31,7 +31,8 @@ class TaskOutcome:
     reason: str
     seconds: float
     n_actions: int
-    #: whether a wall-clock limit, not the work budget, ended the task's planning
+    #: whether a time limit (CPU seconds, or the wall clock's safety net), not the work
+    #: budget, ended the task's planning (apl.planning.clock)
     timed_out: bool = False
     #: the abstract plan refined, one ``(action arg ...)`` PDDL step each (see plan_steps)
     plan: list[str] = field(default_factory=list)
@@ -47,7 +48,7 @@ class EvaluationSummary:
     execution_failures: int
     median_task_s: float
     outcomes: list[TaskOutcome] = field(default_factory=list)
-    #: tasks whose outcome a wall-clock limit decided (it then depends on the machine's load)
+    #: tasks whose outcome a time limit decided (it may then differ between machines)
     timeouts: int = 0
 
     def to_json(self, with_outcomes: bool = False) -> dict[str, Any]:

@@ -475,8 +475,9 @@ class Run:
         }
         if result["timeouts"]:
             log.warning(
-                "episode %d: a wall-clock limit decided %d test task(s); their outcomes depend "
-                "on the machine's load (raise timeout, or lower max_samples)",
+                "episode %d: a time limit decided %d test task(s) (timeout in CPU seconds, or the "
+                "wall clock's safety net); such outcomes can differ between machines (raise "
+                "timeout, or lower max_samples)",
                 header["episode"], result["timeouts"],
             )  # fmt: skip
         for outcome in result["outcomes"]:

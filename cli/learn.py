@@ -9,6 +9,7 @@ from typing import Any
 import typer
 
 from apl.config import APPROACHES, EXPERTS, LearnConfig
+from apl.planning.clock import WALL_FACTOR
 
 from .app import app
 from .common import PluginsOption, fail, progress, registry
@@ -53,7 +54,10 @@ def learn(
     transitions: int = learn_option("transitions", help="Exploration budget in transitions."),
     eval_every: int = learn_option("eval_every", help="Evaluate every this many episodes."),
     eval_tasks: int = learn_option("eval_tasks", "--tasks", help="Evaluation tasks."),
-    timeout: float = learn_option("timeout", help="Planning seconds per evaluation task."),
+    timeout: float = learn_option(
+        "timeout",
+        help=f"Planning CPU seconds per test task (the wall clock stops it at {WALL_FACTOR:g}x).",
+    ),
     n_abstract: int = learn_option("n_abstract", help="Abstract plans to try per task."),
     n_samples: int = learn_option("n_samples", help="Sampler tries per plan step."),
     max_samples: int = learn_option(

@@ -12,6 +12,7 @@ from apl.domain import Domain
 from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
 from apl.io import atomic_write_json, atomic_write_text
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
+from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
 from apl.rundir import RunDir
@@ -66,7 +67,11 @@ def plan(
     planner_memory: int | None = PlannerMemoryOption,
     tasks: int = typer.Option(50, min=1, help="Number of evaluation tasks."),
     seed: int = typer.Option(0, help="Seed of the evaluation task stream and the samplers."),
-    timeout: float = typer.Option(_PLANNING.timeout, min=0.001, help="Seconds per task."),
+    timeout: float = typer.Option(
+        _PLANNING.timeout,
+        min=0.001,
+        help=f"Planning CPU seconds per task (the wall clock stops it at {WALL_FACTOR:g}x).",
+    ),
     n_abstract: int = typer.Option(
         _PLANNING.n_abstract, min=1, help="Abstract plans to try per task."
     ),

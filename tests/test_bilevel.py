@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -13,11 +16,12 @@ from apl.evaluation import evaluate
 from apl.operators import Operator, ground_operators
 from apl.pddl.writer import domain_pddl, problem_pddl
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
+from apl.planning.clock import WALL_FACTOR
 from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
 from apl.planning.planner import PlanResult, PlanStatus, StreamingPlanner, TaskPlanner
 from apl.registry import Registry
-from apl.structs import Controller, Object, Predicate, State, Task, Type, Variable
+from apl.structs import Action, Controller, Object, Predicate, State, Task, Type, Variable
 from apl.testing.planners import validate_plan
 
 REGISTRY = Registry.discover(use_env=False)
@@ -264,3 +268,45 @@ def test_streamed_sketches_are_refined_as_found_with_the_same_outcomes() -> None
     assert sum(r.solved for r in whole) >= 3, "too few tasks refined to compare"
     work = [sum(r.metrics["planner_work"] for r in rs) for rs in (streamed, whole)]
     assert work[0] < work[1], work
+
+
+def _sleepy(simulate: Callable[[State, Action], State], pause: float) -> Callable[..., State]:
+    """``simulate`` that waits ``pause`` seconds first, as a process on loaded cores does."""
+
+    def slow(state: State, action: Action) -> State:
+        time.sleep(pause)
+        return simulate(state, action)
+
+    return slow
+
+
+def test_time_spent_waiting_for_the_cores_does_not_count_against_a_task() -> None:
+    """The task's limit is CPU seconds (apl.planning.clock): a task whose refinement waits
+    longer than its timeout in all, as it would on busy cores, is solved as on an idle
+    machine, with the same actions."""
+    domain = PickPlace1D()
+    task = next(t for t in domain.sample_tasks("test", 20, seed=0) if len(t.goal) == 2)
+    planner = REGISTRY.create("planners", "pyperplan")
+    idle = oracle(domain, planner, timeout=0.5).plan(task, np.random.default_rng(0))
+    assert idle.solved and idle.metrics["samples"] >= 3
+    waiting = oracle(domain, planner, timeout=0.5)
+    waiting.simulate = _sleepy(domain.simulate, 0.25)
+    start = time.perf_counter()
+    result = waiting.plan(task, np.random.default_rng(0))
+    assert time.perf_counter() - start > 0.5  # past the timeout on the wall clock
+    assert result.solved and result.actions == idle.actions
+    assert "timed_out" not in result.metrics
+
+
+def test_the_wall_clock_still_stops_a_task_that_only_waits() -> None:
+    """A task that waits without computing is stopped by the safety net, WALL_FACTOR times
+    its limit, and its reason says so."""
+    domain = PickPlace1D()
+    task = next(t for t in domain.sample_tasks("test", 20, seed=0) if len(t.goal) == 2)
+    planner = oracle(domain, REGISTRY.create("planners", "pyperplan"), timeout=0.05)
+    planner.simulate = _sleepy(lambda state, action: state, 0.05)  # nothing ever moves
+    start = time.perf_counter()
+    result = planner.plan(task, np.random.default_rng(0))
+    assert not result.solved and result.metrics["timed_out"] == 1.0
+    assert "wall clock (the safety net)" in result.reason, result.reason
+    assert time.perf_counter() - start < 0.05 * WALL_FACTOR + 1.0

@@ -7,6 +7,7 @@ fixes") has the measurements behind them.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterator
 
@@ -26,6 +27,7 @@ from apl.learning.dataset import AtomDataset, Transition, new_classifier, train_
 from apl.learning.features import features, input_width, relational_features
 from apl.learning.operator_learning import equal_up_to_renaming, learn_operators
 from apl.planning.bilevel import BilevelPlanner
+from apl.planning.clock import Clock
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.registry import Registry
 from apl.structs import Action, GroundAtom, Predicate, State
@@ -125,7 +127,7 @@ def test_a_step_without_parameters_is_tried_once(blocks: Blocks) -> None:
     never = frozenset({SYMBOLS.holding(ROBOT_OBJ, clear[0])})  # Pick takes the other block
     rng = np.random.default_rng(SEED)
     actions, samples = planner._refine(
-        held, [put, pick], [before, put.apply(before), never], rng, float("inf"), 10**6
+        held, [put, pick], [before, put.apply(before), never], rng, Clock(math.inf), 10**6
     )
     assert actions is None
     assert calls["PutOnTable"] == 10

@@ -17,6 +17,7 @@ import psutil
 import pytest
 import up_fast_downward
 
+from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import PlanStatus, TaskPlanner
 from apl.registry import PluginError, Registry
 from apl.testing import check_planner
@@ -248,11 +249,32 @@ time.sleep(1000)
 """
     planner = CommandPlanner(f"{script(tmp_path, body)} {FILES}")
     start = time.perf_counter()
-    result = planner.solve(DOMAIN, SOLVABLE, max_plans=1, timeout=1.0)
+    # a sleeper uses no CPU: the wall clock's safety net stops it, at WALL_FACTOR x 0.2 s
+    result = planner.solve(DOMAIN, SOLVABLE, max_plans=1, timeout=0.2)
     assert result.status is PlanStatus.TIMEOUT and not result.plans
-    assert time.perf_counter() - start < 1.0 + LOADED_SLACK  # the script sleeps 1,000 s
+    assert "wall clock (the safety net)" in result.message
+    assert time.perf_counter() - start < 0.2 * WALL_FACTOR + LOADED_SLACK  # it sleeps 1,000 s
     pids = {int(p) for p in pid_file.read_text().split()}
     assert len(pids) == 2 and not wait_dead(pids)
+
+
+def test_command_timeout_counts_the_cpu_seconds_of_the_planners_processes(
+    tmp_path: Path,
+) -> None:
+    """A planner's timeout is CPU seconds of its process tree (apl.planning.clock): one
+    whose child computes is stopped at the limit, though the wall clock has room; one that
+    waits longer than its timeout and then answers is heard. ``child_cpu_s`` says what it
+    used, for the caller's clock."""
+    busy = 'subprocess.Popen([sys.executable, "-c", "while True: pass"]).wait()\n'
+    planner = CommandPlanner(f"{script(tmp_path, busy)} {FILES}")
+    result = planner.solve(DOMAIN, SOLVABLE, max_plans=1, timeout=0.5)
+    assert result.status is PlanStatus.TIMEOUT and "0.5 CPU s" in result.message
+    assert result.metrics["child_cpu_s"] >= 0.4
+    slow = "time.sleep(0.8)\nopen(sys.argv[3], 'w').write('(pick robby b0)')\n"
+    planner = CommandPlanner(f"{script(tmp_path, slow)} {FILES}")
+    result = planner.solve(DOMAIN, SOLVABLE, max_plans=1, timeout=0.5)
+    assert result.status is PlanStatus.SOLVED, result.message
+    assert result.metrics["plan_time_s"] > 0.5 > result.metrics["child_cpu_s"]
 
 
 def test_command_garbage_plan_names_the_bad_line(tmp_path: Path) -> None:

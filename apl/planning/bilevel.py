@@ -32,6 +32,7 @@ from apl.abstraction import Interpretation, abstract, goal_holds
 from apl.config import MAX_SAMPLES
 from apl.operators import GroundOperator, Operator, operators_by_name
 from apl.pddl.writer import domain_pddl, pddl_name, problem_pddl
+from apl.planning.clock import Clock
 from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
 from apl.planning.planner import PlanResult, PlanStatus, PlanStream, StreamingPlanner, TaskPlanner
@@ -43,14 +44,15 @@ class BilevelConfig:
     """The paper's planning settings (appendix): 8 sketches, 10 samples a step, 10 s a task;
     and apl's work budget, ``max_samples`` refinement samples per task.
 
-    The paper bounds a task by its 10 s only. A limit in seconds makes a task's outcome
-    depend on the machine's load (two runs of one seed, started together on two busy
-    cores, solved different tasks); a limit in samples does not. So refinement stops after
-    ``max_samples`` samples, and ``timeout`` stays as a safety net whose firing is counted
-    (``BilevelResult.metrics["timed_out"]``). The default, 2,000, is where the paper's
-    10 s runs out on an idle machine here for PickPlace1D's cheapest samples (about 1 ms of
-    sampler, simulator and classifier calls each; Blocks' are several times dearer), and
-    far above what solved tasks use (docs/performance.md).
+    The paper bounds a task by its 10 s only. A limit in wall seconds makes a task's
+    outcome depend on the machine's load (two runs of one seed, started together on two
+    busy cores, solved different tasks); a limit in samples does not. So refinement stops
+    after ``max_samples`` samples, and ``timeout`` is counted in CPU seconds of the
+    planning (:mod:`apl.planning.clock`, with the wall clock as a safety net at a multiple
+    of it); its firing is counted (``BilevelResult.metrics["timed_out"]``). The default,
+    2,000, is where the paper's 10 s runs out on an idle machine here for PickPlace1D's
+    cheapest samples (about 1 ms of sampler, simulator and classifier calls each; Blocks'
+    are several times dearer), and far above what solved tasks use (docs/performance.md).
     """
 
     n_abstract: int = 8
@@ -121,7 +123,7 @@ class BilevelPlanner:
 
     def plan(self, task: Task, rng: np.random.Generator, name: str = "task") -> BilevelResult:
         start = time.perf_counter()
-        deadline = start + self.config.timeout
+        clock = Clock(self.config.timeout)
         init_atoms = self.abstract(task.init)
         if task.goal <= init_atoms:
             return BilevelResult(True, reason="goal holds initially", metrics={"total_s": 0.0})
@@ -131,7 +133,8 @@ class BilevelPlanner:
         reasons: list[str] = []
         tried: list[list[GroundOperator]] = []
         status: PlanStatus | None = None
-        for plan in self._sketches(task, init_atoms, name, deadline, tried, metrics):
+        for plan in self._sketches(task, init_atoms, name, clock, tried, metrics):
+            clock.children_s = metrics.get("planner_child_cpu_s", 0.0)
             if isinstance(plan, PlanResult):  # the planner failed: say how
                 status = plan.status
                 if status == PlanStatus.TIMEOUT:
@@ -159,7 +162,7 @@ class BilevelPlanner:
                 reasons.append("sketch does not reach the goal")
                 continue
             budget = self.config.max_samples - int(metrics["samples"])
-            actions, used = self._refine(task.init, sketch, subgoals, rng, deadline, budget)
+            actions, used = self._refine(task.init, sketch, subgoals, rng, clock, budget)
             metrics["samples"] += used
             if actions is not None:
                 metrics["total_s"] = time.perf_counter() - start
@@ -169,9 +172,9 @@ class BilevelPlanner:
             if metrics["samples"] >= self.config.max_samples:
                 reasons.append(f"all {self.config.max_samples} refinement samples used")
                 break
-            if time.perf_counter() > deadline:
+            if clock.expired():
                 metrics["timed_out"] = 1.0
-                reasons.append("timed out during refinement")
+                reasons.append(f"timed out during refinement ({clock.spent()} used)")
                 break
         metrics["total_s"] = time.perf_counter() - start
         return BilevelResult(
@@ -183,7 +186,7 @@ class BilevelPlanner:
         task: Task,
         init_atoms: frozenset[GroundAtom],
         name: str,
-        deadline: float,
+        clock: Clock,
         tried: list[list[GroundOperator]],
         metrics: dict[str, float],
     ) -> Iterator[list[str] | PlanResult]:
@@ -194,8 +197,8 @@ class BilevelPlanner:
         """
         calls = 1 if self.planner.multi_plan else self.config.n_abstract
         for call in range(calls):
-            remaining = deadline - time.perf_counter()
-            if remaining <= 0:
+            remaining = clock.left()
+            if remaining <= 0 or clock.expired():
                 yield PlanResult(PlanStatus.TIMEOUT, message="no time left for another sketch")
                 return
             init = init_atoms | self._distinct.init(task.objects)
@@ -265,7 +268,7 @@ class BilevelPlanner:
         sketch: Sequence[GroundOperator],
         subgoals: Sequence[frozenset[GroundAtom]],
         rng: np.random.Generator,
-        deadline: float,
+        clock: Clock,
         budget: int,
     ) -> tuple[list[Action] | None, int]:
         """Backtracking refinement with at most ``budget`` samples; returns the actions (or
@@ -284,7 +287,7 @@ class BilevelPlanner:
                 tries[i] = 0
                 i -= 1
                 continue
-            if samples >= budget or time.perf_counter() > deadline:
+            if samples >= budget or clock.expired():
                 return None, samples
             tries[i] += 1
             samples += 1

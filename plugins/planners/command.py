@@ -7,7 +7,10 @@ argv item, and the process runs without a shell, so paths with spaces, quotes or
 them reach the planner as single arguments and are never interpreted.
 
 The process runs in its own session (process group); on a timeout, and after every run,
-the whole group is killed with SIGKILL, so no planner subprocess outlives ``solve``.
+the whole group is killed with SIGKILL, so no planner subprocess outlives ``solve``. The
+timeout is CPU seconds of the planner's process tree, with the wall clock as a safety net
+at a multiple of it (:mod:`apl.planning.clock`); the CPU seconds the planner used come back
+as the metric ``child_cpu_s``, for the caller's own clock.
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import psutil
+
+from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import PlanResult, PlanStatus
 
 REQUIRED = ("{domain}", "{problem}", "{plan}")
@@ -105,6 +111,65 @@ def _from_here(argv: list[str]) -> list[str]:
     return first + [str(here / a) if a.startswith(("./", "../")) else a for a in argv[1:]]
 
 
+def _tree(pid: int) -> list[int]:
+    """``pid`` and its descendants. Linux lists each thread's children in /proc, a few
+    small reads; psutil's own walk reads every process on the machine (4 ms a call here,
+    against 0.3 ms), which elsewhere is the fallback."""
+    if not os.path.isdir(f"/proc/{pid}/task"):
+        with contextlib.suppress(psutil.Error):
+            return [pid, *(p.pid for p in psutil.Process(pid).children(recursive=True))]
+        return [pid]
+    found, i = [pid], 0
+    while i < len(found):
+        with contextlib.suppress(OSError):
+            for thread in os.listdir(f"/proc/{found[i]}/task"):
+                with open(f"/proc/{found[i]}/task/{thread}/children") as children:
+                    found.extend(int(child) for child in children.read().split())
+        i += 1
+    return found
+
+
+def _group_cpu_s(pid: int) -> float:
+    """CPU seconds used so far by process ``pid`` and its descendants, the ones they have
+    reaped included (a driver's finished translator counts in the driver's children)."""
+    total = 0.0
+    for member in _tree(pid):
+        with contextlib.suppress(psutil.Error):
+            times = psutil.Process(member).cpu_times()
+            total += times.user + times.system + times.children_user + times.children_system
+    return total
+
+
+def _wait(proc: subprocess.Popen[bytes], timeout: float) -> tuple[int, float, str]:
+    """Wait for ``proc`` while its process tree has used at most ``timeout`` CPU seconds
+    and the wall clock has not passed its safety net (apl.planning.clock); returns the
+    exit code, the CPU seconds of the process and the children it reaped, and which limit
+    made apl kill it ("" if none). Polled, with a pause that grows to 50 ms: a planner
+    that ends in a millisecond is not kept waiting for the first poll."""
+    wall_limit = timeout * WALL_FACTOR
+    began = time.perf_counter()
+    pause = 0.001
+    seen = 0.0  # the tree's CPU seconds at the last poll: a killed grandchild is reaped by init
+    limit = ""
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            break
+        seen = _group_cpu_s(proc.pid)
+        if time.perf_counter() - began > wall_limit:
+            limit = f"{wall_limit:g} s of wall clock (the safety net)"
+        elif seen > timeout:
+            limit = f"{timeout:g} CPU s"
+        if limit:
+            _kill_group(proc.pid)
+            _, status, usage = os.wait4(proc.pid, 0)
+            break
+        time.sleep(pause)
+        pause = min(2 * pause, 0.05)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, max(seen, usage.ru_utime + usage.ru_stime), limit
+
+
 class CommandPlanner:
     """A planner binary run as ``command``, e.g. ``"fd --plan-file {plan} {domain} {problem}"``.
 
@@ -149,7 +214,7 @@ class CommandPlanner:
         return argv
 
     def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
-        """Write the task, run the command under ``timeout`` and read the plan files."""
+        """Write the task, run the command under ``timeout`` CPU seconds, read the plan files."""
         if max_plans < 1:
             raise ValueError(f"max_plans must be at least 1, got {max_plans}")
         start = time.perf_counter()
@@ -187,16 +252,15 @@ class CommandPlanner:
             except OSError as error:
                 return PlanResult(PlanStatus.ERROR, message=f"cannot run {argv[0]!r}: {error}")
             try:
-                code = proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                _kill_group(proc.pid)
-                proc.wait()
-                return PlanResult(
-                    PlanStatus.TIMEOUT, message=f"{argv[0]} killed after {timeout:g} s"
-                )
+                code, cpu_s, limit = _wait(proc, timeout)
             finally:
                 _kill_group(proc.pid)  # stragglers the planner left in its group
-        metrics: dict[str, float] = {"exit_code": code}
+        metrics: dict[str, float] = {"child_cpu_s": cpu_s}
+        if limit:
+            return PlanResult(
+                PlanStatus.TIMEOUT, metrics=metrics, message=f"{argv[0]} killed after {limit}"
+            )
+        metrics["exit_code"] = code
         try:
             read = [read_plan_file(path) for path in _plan_files(plan)]
         except PlanFileError as error:

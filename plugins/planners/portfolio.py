@@ -11,13 +11,15 @@ to pyperplan with a work budget (``max_work``: LM-cut evaluations times ground
 operators), and only a task that exhausts it goes to SymK, with the time left. Both
 return the cheapest loop-free plans first, so the bilevel planner sees the same kind of
 sketches either way, and a task's outcome depends on the budget, not on the machine's
-load, unless the timeout fires.
+load, unless the timeout fires. SymK's own search is bounded only by time; it is given the
+CPU seconds left (:mod:`apl.planning.clock`), which do not shrink with the load.
 """
 
 from __future__ import annotations
 
 import time
 
+from apl.planning.clock import Clock
 from apl.planning.planner import PlanResult, PlanStatus, PlanStream, solve_by_streaming
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.plugins.planners.symk import SymkPlanner
@@ -52,11 +54,12 @@ class PortfolioPlanner:
         """pyperplan's plans as it finds them; SymK's, all at once, if pyperplan ran out
         of work before its first."""
         start = time.perf_counter()
+        clock = Clock(timeout)
         result = yield from self.first.stream(domain, problem, max_plans=max_plans, timeout=timeout)
         if result.status is not PlanStatus.BUDGET:
             return result
-        left = timeout - (time.perf_counter() - start)
-        if left <= 0:
+        left = clock.left()
+        if left <= 0 or clock.expired():
             return PlanResult(PlanStatus.TIMEOUT, metrics=result.metrics, message=result.message)
         second = self.then.solve(domain, problem, max_plans=max_plans, timeout=left)
         metrics = {f"pyperplan_{k}": v for k, v in result.metrics.items()} | second.metrics

@@ -20,6 +20,7 @@ from pyperplan.pddl.parser import Parser
 from pyperplan.search.searchspace import SearchNode, make_child_node, make_root_node
 from pyperplan.task import Task
 
+from apl.planning.clock import Clock
 from apl.planning.planner import PlanResult, PlanStatus, PlanStream, solve_by_streaming
 
 _INF = float("inf")
@@ -41,11 +42,11 @@ class _Search:
     """
 
     def __init__(
-        self, task: Task, max_plans: int, deadline: float, max_work: int | None = None
+        self, task: Task, max_plans: int, clock: Clock, max_work: int | None = None
     ) -> None:
         self.task = task
         self.max_plans = max_plans
-        self.deadline = deadline
+        self.clock = clock
         self.max_work = max_work
         self.heuristic = LmCutHeuristic(task)
         self.h_cache: dict[frozenset[str], float] = {}
@@ -72,7 +73,7 @@ class _Search:
         frontier: list[tuple[float, float, int, SearchNode]] = [(h_root, h_root, 0, root)]
         expansions: dict[frozenset[str], int] = {}
         while frontier:
-            if time.perf_counter() > self.deadline:
+            if self.clock.expired():
                 self.timed_out = True
                 return
             if self.max_work is not None and self.work > self.max_work:
@@ -145,6 +146,7 @@ class PyperplanPlanner:
         if max_plans < 1:
             raise ValueError(f"max_plans must be at least 1, got {max_plans}")
         start = time.perf_counter()
+        clock = Clock(timeout)
         try:
             task = _ground(domain, problem)
         except Exception as err:  # pyperplan raises many types on bad PDDL; all mean ERROR
@@ -153,7 +155,7 @@ class PyperplanPlanner:
                 message=f"pyperplan cannot parse or ground the task: {type(err).__name__}: {err}",
                 metrics={"plan_time_s": time.perf_counter() - start},
             )
-        search = _Search(task, max_plans, start + timeout, self.max_work)
+        search = _Search(task, max_plans, clock, self.max_work)
 
         def metrics() -> dict[str, float]:
             return {
@@ -171,9 +173,8 @@ class PyperplanPlanner:
         if plans:
             return PlanResult(PlanStatus.SOLVED, plans=plans, metrics=metrics())
         if search.timed_out:
-            return PlanResult(
-                PlanStatus.TIMEOUT, metrics=metrics(), message=f"no plan within {timeout:g} s"
-            )
+            message = f"no plan within {clock.spent()}"
+            return PlanResult(PlanStatus.TIMEOUT, metrics=metrics(), message=message)
         if search.out_of_work:
             return PlanResult(
                 PlanStatus.BUDGET,
