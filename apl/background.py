@@ -23,6 +23,8 @@ import signal
 from collections.abc import Callable
 from typing import Any
 
+from apl.lifeline import die_with_parent
+
 
 class BackgroundError(RuntimeError):
     """The child failed; the message carries its exception."""
@@ -39,8 +41,10 @@ class Background:
             self._result = compute()
             return
         read, write = os.pipe()
+        parent = os.getpid()
         pid = os.fork()
         if pid == 0:  # the child: compute, send, leave without running the parent's cleanup
+            die_with_parent(parent)
             os.close(read)
             logging.disable(logging.CRITICAL)  # the parent logs what the result says
             try:

@@ -16,6 +16,7 @@ as the metric ``child_cpu_s``, for the caller's own clock.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import resource
@@ -29,6 +30,7 @@ from pathlib import Path
 
 import psutil
 
+from apl.lifeline import die_with_parent
 from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import PlanResult, PlanStatus
 
@@ -68,13 +70,22 @@ def _plan_files(plan: Path) -> list[Path]:
     return ([plan] if plan.is_file() else []) + numbered
 
 
-def _memory_cap(memory_mb: int) -> Callable[[], None]:
-    limit = memory_mb * 1024 * 1024
+def _limits(memory_mb: int | None, timeout: float) -> Callable[[], None]:
+    """What the planner process gets between fork and exec: an address-space cap if asked
+    for; a kernel CPU limit a second past ``timeout`` per process, the backstop should
+    apl's own watch (:func:`_wait`) be gone; and death with apl (apl.lifeline)."""
+    parent = os.getpid()
+    cpu_s = math.ceil(timeout) + 1 if math.isfinite(timeout) else None
 
-    def cap() -> None:  # runs in the child between fork and exec
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    def apply() -> None:
+        if memory_mb is not None:
+            limit = memory_mb * 1024 * 1024
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        if cpu_s is not None:
+            resource.setrlimit(resource.RLIMIT_CPU, (cpu_s, cpu_s + 1))
+        die_with_parent(parent)
 
-    return cap
+    return apply
 
 
 def _kill_group(pgid: int) -> None:
@@ -247,7 +258,7 @@ class CommandPlanner:
                     stdout=out,
                     stderr=err,
                     start_new_session=True,
-                    preexec_fn=_memory_cap(self.memory_mb) if self.memory_mb else None,
+                    preexec_fn=_limits(self.memory_mb, timeout),
                 )
             except OSError as error:
                 return PlanResult(PlanStatus.ERROR, message=f"cannot run {argv[0]!r}: {error}")
