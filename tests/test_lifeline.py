@@ -11,8 +11,9 @@ import sys
 import time
 from pathlib import Path
 
-import psutil
 import pytest
+
+from tests.test_planners import alive, wait_dead
 
 pytestmark = pytest.mark.skipif(
     not sys.platform.startswith("linux"), reason="the kernel's parent-death signal is Linux's"
@@ -39,13 +40,6 @@ else:  # a command planner that records its own pid, then sleeps
 """
 
 
-def _alive(pid: int) -> bool:
-    try:
-        return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
-    except psutil.NoSuchProcess:
-        return False
-
-
 @pytest.mark.parametrize("what", ["background", "planner"])
 def test_a_child_dies_with_the_process_that_started_it(tmp_path: Path, what: str) -> None:
     record = tmp_path / "pid"
@@ -54,10 +48,7 @@ def test_a_child_dies_with_the_process_that_started_it(tmp_path: Path, what: str
     while not (record.is_file() and record.read_text()) and time.monotonic() < deadline:
         time.sleep(0.05)
     child = int(record.read_text())
-    assert _alive(child)
+    assert alive(child)
     parent.kill()  # SIGKILL: no handler of the parent's runs
     parent.wait()
-    deadline = time.monotonic() + 15
-    while _alive(child) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not _alive(child), f"the {what} child {child} outlived its parent"
+    assert not wait_dead({child}), f"the {what} child {child} outlived its parent"
