@@ -219,6 +219,40 @@ def test_members_train_on_their_own_class_balanced_subsets() -> None:
         MLPEnsemble(common_per_rare=0.0).fit(X, y)
 
 
+def test_bootstrap_members_train_on_their_own_resamples_and_disagree_more() -> None:
+    """With ``bootstrap`` each member trains on n rows drawn with replacement by its seed
+    (on top of any balancing): integer counts summing to n, about a third of the rows
+    out of its bag, a different bag per member. Off the data, such members disagree more
+    than members trained on every row, which is what the entropy policy asks about."""
+    X, y = _data(n=200)
+    ensemble = MLPEnsemble(n_members=3, bootstrap=True)
+    ensemble.low_, ensemble.scale_ = np.zeros(4), np.ones(4)
+    _, _, ws = ensemble._distinct(X, y).members([0, 1, 2])
+    counts = ws * 200
+    torch.testing.assert_close(counts, counts.round())
+    assert (counts.sum(dim=1) == 200).all()
+    out_of_bag = (counts == 0).double().mean(dim=1)
+    assert ((out_of_bag > 0.25) & (out_of_bag < 0.45)).all()  # about (1 - 1/n)^n = 0.37
+    assert not torch.equal(counts[0], counts[1])
+    _, _, again = ensemble._distinct(X, y).members([0, 1, 2])
+    assert torch.equal(again, ws)
+    ensemble.common_per_rare = 1.0  # balanced first, then resampled from the balanced rows
+    _, _, balanced = ensemble._distinct(X, y).members([0])
+    n_rare = int(min(y.sum(), (1 - y).sum()))
+    drawn = balanced * 2 * n_rare  # whole counts: 2 n_rare rows drawn, not 200
+    torch.testing.assert_close(drawn, drawn.round())
+
+    def unsure(bootstrap: bool) -> float:
+        fitted = MLPEnsemble(n_members=5, bootstrap=bootstrap).fit(*_data())
+        assert fitted.train_loss_.max() < fitted.tol  # each member fits its own bag
+        p = np.clip(fitted.predict_proba(_data(n=2000, seed=5)[0])[:, 1], 1e-12, 1 - 1e-12)
+        return float((-(p * np.log(p) + (1 - p) * np.log(1 - p)) > 0.005).mean())
+
+    assert unsure(bootstrap=True) > 1.2 * unsure(bootstrap=False)
+    with pytest.raises(ValueError, match="bootstrap must be true or false"):
+        MLPEnsemble(bootstrap="yes").fit(X, y)
+
+
 def test_repeated_rows_train_as_one_weighted_row() -> None:
     """The ensemble trains on distinct rows weighted by their counts: its training loss
     is the mean over the repeated rows, and the per-row tolerance holds on every one."""

@@ -20,6 +20,14 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
   5,720 against 1 with every row). In PickPlace1D's ``main`` runs the common class is
   rarely more than three times the rare one, so r = 3 took nearly every row there anyway
   (seed 0, 60 transitions: 47/50 with r = 3, 48/50 with every row).
+* resampling (``bootstrap``): off by default. With it, each member trains on a bootstrap
+  resample of its rows (Breiman's bagging), so members also differ in the data they saw,
+  not only in their initial weights. Fitted to the per-row tolerance on every row, the
+  members agree wherever the rows push them the same way, right or wrong: Blocks ``main``
+  seed 2 never asked about ``On`` for two blocks two levels apart (0 of 945 ``On``
+  labels), because every member called such pairs true, and its learned ``On`` kept 234
+  false positives (docs/results.md, "Blocks seed 2"). With bootstrap members, 94% of
+  those pairs were above the query threshold at 150 labels, against 15%.
 * scaling (``min_scale``): a column is shifted by its minimum and divided by its range
   only where the range exceeds ``min_scale`` (1): small-range columns (widths, flags) are
   not stretched to [0, 1], so the random first layer does not weigh them like poses.
@@ -133,7 +141,7 @@ class MLPEnsemble(BinaryClassifier):
       asked about Holding twice as often.
     * ``patience`` / ``min_improvement``: stop once no member's loss has fallen by more
       than ``min_improvement`` for ``patience`` steps.
-    * ``common_per_rare`` and ``min_scale``: see the module's docstring.
+    * ``common_per_rare``, ``bootstrap`` and ``min_scale``: see the module's docstring.
     * ``max_tries``: attempts per member, fresh weights each time, before it is dropped.
     * ``fail_loss``: a member has failed to train when its final mean loss is NaN or above
       this (0.5 nats: not clearly better than a coin's ln 2 = 0.69), or when it predicts
@@ -169,6 +177,7 @@ class MLPEnsemble(BinaryClassifier):
         solver: str = "lbfgs",
         history: int = 10,
         common_per_rare: float | None = None,
+        bootstrap: bool = False,
         min_scale: float = 1.0,
         random_state: int = 0,
     ) -> None:
@@ -187,6 +196,7 @@ class MLPEnsemble(BinaryClassifier):
         self.solver = solver
         self.history = history
         self.common_per_rare = common_per_rare
+        self.bootstrap = bootstrap
         self.min_scale = min_scale
         self.random_state = random_state
 
@@ -204,6 +214,9 @@ class MLPEnsemble(BinaryClassifier):
                 continue
             if isinstance(value, bool) or not isinstance(value, kind):
                 raise ValueError(f"{name} must be {what}, got {value!r}")
+        for name in ("warm_start", "bootstrap"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
         if min(self.n_members, self.max_tries, self._max_iter(), self.warm_iter) < 1:
@@ -333,6 +346,7 @@ class MLPEnsemble(BinaryClassifier):
             inverse.reshape(-1),
             labels[:, 0] > 0.5,
             self.common_per_rare,
+            self.bootstrap,
         )
 
     def member_proba(self, X: ArrayLike) -> FloatArray:
@@ -501,6 +515,7 @@ class _Rows:
     inverse: NDArray[np.int_]
     labels: NDArray[np.bool_]
     common_per_rare: float | None
+    bootstrap: bool
 
     def members(self, seeds: Sequence[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Each member's training rows: (k, u, d) inputs, (k, u) labels and (k, u) weights,
@@ -513,20 +528,25 @@ class _Rows:
         makes them disagree away from the rare class's examples: the ensemble stays
         uncertain where few labels constrain it, instead of agreeing on the common
         class. With None, every member trains on every row.
+
+        With ``bootstrap``, a member then trains on as many rows drawn with replacement
+        from those (the same member's random generator, after the balancing draw), so
+        about a third of them are out of its bag and the rest weigh 1, 2, 3... times.
         """
         labels = self.labels
         rare = labels if labels.sum() <= (~labels).sum() else ~labels
         rare_idx, common_idx = np.flatnonzero(rare), np.flatnonzero(~rare)
-        if self.common_per_rare is None or rare_idx.size == 0:
-            picks = [np.arange(labels.size)] * len(seeds)
-        else:
-            n_common = min(common_idx.size, math.ceil(self.common_per_rare * rare_idx.size))
-            picks = [
-                np.concatenate(
-                    [rare_idx, np.random.default_rng(s).choice(common_idx, n_common, replace=False)]
-                )
-                for s in seeds
-            ]
+        balance = self.common_per_rare is not None and rare_idx.size > 0
+        n_common = min(common_idx.size, math.ceil((self.common_per_rare or 0) * rare_idx.size))
+        picks = []
+        for seed in seeds:
+            rng = np.random.default_rng(seed)
+            pick = np.arange(labels.size)
+            if balance:
+                pick = np.concatenate([rare_idx, rng.choice(common_idx, n_common, replace=False)])
+            if self.bootstrap:
+                pick = rng.choice(pick, pick.size, replace=True)
+            picks.append(pick)
         u = self.y.shape[0]
         counts = np.stack([np.bincount(self.inverse[p], minlength=u) / p.size for p in picks])
         k = len(seeds)
