@@ -14,12 +14,13 @@ from __future__ import annotations
 import json
 import shlex
 import sys
-import time
 from pathlib import Path
 
 import psutil
 import pytest
 from reliability_support import apl_here, fast_toml, metrics
+
+from tests.test_planners import wait_dead
 
 #: a planner that misbehaves as its first argument says, and records its processes' pids
 PLANNER = """\
@@ -69,22 +70,11 @@ def _command(tmp_path: Path, mode: str) -> tuple[str, Path]:
     return shlex.join(argv) + " {domain} {problem} {plan}", records
 
 
-def _alive(pid: int) -> bool:
-    """True while ``pid`` runs; a zombie (dead, not yet reaped) does not count."""
-    try:
-        return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
-    except psutil.NoSuchProcess:
-        return False
-
-
 def _assert_no_planner_left(records: Path) -> int:
     """Every process a planner call recorded is gone (a killed one may take a moment to be
     reaped), and this process has no children; returns how many processes there were."""
     pids = [int(p) for record in records.iterdir() for p in record.read_text().split()]
-    deadline = time.monotonic() + 15.0  # a SIGKILLed process is reaped late on a busy machine
-    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not [p for p in pids if _alive(p)]
+    assert not wait_dead(set(pids))  # a SIGKILLed process is reaped late on a busy machine
     assert not psutil.Process().children(recursive=True)
     return len(pids)
 

@@ -198,7 +198,7 @@ class BilevelPlanner:
         calls = 1 if self.planner.multi_plan else self.config.n_abstract
         for call in range(calls):
             remaining = clock.left()
-            if remaining <= 0 or clock.expired():
+            if clock.expired():
                 yield PlanResult(PlanStatus.TIMEOUT, message="no time left for another sketch")
                 return
             init = init_atoms | self._distinct.init(task.objects)

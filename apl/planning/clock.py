@@ -54,8 +54,12 @@ class Clock:
         return self.limit_s * WALL_FACTOR - self.wall_s()
 
     def expired(self) -> bool:
-        """Whether the CPU limit or the wall-clock safety net has run out."""
-        if self.cpu_s() > self.limit_s:
+        """Whether the CPU limit or the wall-clock safety net has run out.
+
+        At the limit itself the clock has run out, so that :meth:`left`, read before this
+        returned False, is positive: a caller can pass it on as a planner's timeout.
+        """
+        if self.cpu_s() >= self.limit_s:
             return True
         if self.wall_left() < 0:
             self.wall_fired = True

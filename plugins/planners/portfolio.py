@@ -59,7 +59,7 @@ class PortfolioPlanner:
         if result.status is not PlanStatus.BUDGET:
             return result
         left = clock.left()
-        if left <= 0 or clock.expired():
+        if clock.expired():
             return PlanResult(PlanStatus.TIMEOUT, metrics=result.metrics, message=result.message)
         second = self.then.solve(domain, problem, max_plans=max_plans, timeout=left)
         metrics = {f"pyperplan_{k}": v for k, v in result.metrics.items()} | second.metrics
