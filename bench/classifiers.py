@@ -73,7 +73,7 @@ def measure(n: int, mode: str, iterations: int, repeats: int) -> dict[str, float
         "patience": iterations + 1,
         "max_tries": 1,
         "fail_loss": float("inf"),
-        "tol": 0.0,
+        "tol": 5e-324,  # the least tolerance allowed: no early stop unless every loss is 0
         "common_per_rare": None,  # every member trains on all n rows, as the sizes say
     }
     # warm up: torch loads kernels and allocator pools on first use; keep that out of "+MiB"

@@ -1,4 +1,4 @@
-"""The whole-run benchmark still runs end to end (tiny budget; no timing assertions)."""
+"""The benchmarks still run end to end (tiny budgets; no timing assertions)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "full_run.py"
+CLASSIFIERS = BENCH.with_name("classifiers.py")
 
 
 def test_full_run_smoke_reports_the_time_split() -> None:
@@ -22,3 +25,14 @@ def test_full_run_smoke_reports_the_time_split() -> None:
     assert figures["calls"]["evaluation"] >= 2
     assert figures["peak_rss_mib"] > 0
     assert figures["eval_compute_s"] >= 0 and figures["cpu_s"] > 0
+
+
+@pytest.mark.slow  # three fresh processes, each importing torch
+def test_classifier_benchmark_trains_every_mode() -> None:
+    """It once failed on every size: its fixed step count asked for ``tol = 0``, which the
+    ensemble's option check came to refuse."""
+    argv = [str(CLASSIFIERS), "--sizes", "30", "--iterations", "5", "--repeats", "1"]
+    result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    rows = [line.split() for line in result.stdout.splitlines()]
+    assert {row[1] for row in rows if row and row[0] == "30"} == {"loop", "batch10", "default"}
