@@ -106,6 +106,11 @@ class BilevelPlanner:
         self.planner = planner
         self.config = config
         operators_by_name(self.operators)  # refuses two operators with one name
+        #: the planner, where its sketches are refined as it finds them: one asked once
+        #: for all of them (a single-plan planner is asked again per sketch instead)
+        self._streaming: StreamingPlanner | None = (
+            planner if planner.multi_plan and isinstance(planner, StreamingPlanner) else None
+        )
         self.domain_text = domain_pddl(domain_name, self.types, self.predicates, self.operators)
         #: what the task planner is given: the operators with apl's grounding rule
         self._distinct = distinct_parameters(self.operators)
@@ -218,32 +223,34 @@ class BilevelPlanner:
                 problem = problem_pddl(
                     self.domain_name, name, task.objects, compiled.init, compiled.goal
                 )
-            if isinstance(self.planner, StreamingPlanner) and calls == 1:
-                stream = self.planner.stream(
+            if self._streaming is not None:
+                stream = self._streaming.stream(
                     domain, problem, max_plans=self.config.n_abstract, timeout=remaining
                 )
-                result = yield from _streamed(stream, metrics)
-                if result.status == PlanStatus.SOLVED and result.plans:
-                    return  # its plans went by as they were found
-                if result.status == PlanStatus.SOLVED:
-                    yield PlanResult(PlanStatus.ERROR, message="reported solved but gave no plan")
-                else:
-                    yield result
-                return
-            began = time.perf_counter()
-            result = self.planner.solve(
-                domain, problem, max_plans=self.config.n_abstract, timeout=remaining
-            )
-            metrics["task_plan_s"] += time.perf_counter() - began
-            for key, value in result.metrics.items():
-                metrics[f"planner_{key}"] = metrics.get(f"planner_{key}", 0.0) + float(value)
+                result = yield from _streamed(stream, metrics)  # its plans go by as found
+            else:
+                result = self._solve(domain, problem, remaining, metrics)
             if result.status != PlanStatus.SOLVED:
                 yield result
                 return
             if not result.plans:
                 yield PlanResult(PlanStatus.ERROR, message="reported solved but gave no plan")
                 return
-            yield from result.plans[: self.config.n_abstract]
+            if self._streaming is None:
+                yield from result.plans[: self.config.n_abstract]
+
+    def _solve(
+        self, domain: str, problem: str, timeout: float, metrics: dict[str, float]
+    ) -> PlanResult:
+        """One ``solve`` call, its time and metrics added to ``metrics``."""
+        began = time.perf_counter()
+        result = self.planner.solve(
+            domain, problem, max_plans=self.config.n_abstract, timeout=timeout
+        )
+        metrics["task_plan_s"] += time.perf_counter() - began
+        for key, value in result.metrics.items():
+            metrics[f"planner_{key}"] = metrics.get(f"planner_{key}", 0.0) + float(value)
+        return result
 
     def _parse_plan(self, plan: Sequence[str], objects: Sequence[Object]) -> list[GroundOperator]:
         """Ground operators from planner output; names match case-insensitively."""
