@@ -200,7 +200,7 @@ def test_batched_ensemble_equals_a_loop_over_members(solver: str, atol: float) -
 def test_members_train_on_their_own_class_balanced_subsets() -> None:
     X, y = _data(n=200)
     y = (X[:, 0] > 0.9).astype(int)  # about 20 positives: the rare class
-    ensemble = MLPEnsemble(n_members=3, common_per_rare=2.0)
+    ensemble = MLPEnsemble(n_members=3, common_per_rare=2.0, bootstrap=False)
     ensemble.low_, ensemble.scale_ = np.zeros(4), np.ones(4)
     _, ys, ws = ensemble._distinct(X, y).members([0, 1, 2])
     n_rare = int(y.sum())
@@ -258,7 +258,7 @@ def test_repeated_rows_train_as_one_weighted_row() -> None:
     is the mean over the repeated rows, and the per-row tolerance holds on every one."""
     X, y = _data(n=60)
     Xr, yr = np.concatenate([X, X[:25], X[:10]]), np.concatenate([y, y[:25], y[:10]])
-    clf = MLPEnsemble(n_members=3, random_state=3).fit(Xr, yr)
+    clf = MLPEnsemble(n_members=3, random_state=3, bootstrap=False).fit(Xr, yr)
     Xs, _, ws = clf._distinct(Xr, yr).members([0])
     assert Xs.shape[1] == 60 and float(ws.max()) == pytest.approx(3 / 95)
     p = clf.member_proba(Xr)

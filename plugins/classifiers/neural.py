@@ -20,14 +20,17 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
   5,720 against 1 with every row). In PickPlace1D's ``main`` runs the common class is
   rarely more than three times the rare one, so r = 3 took nearly every row there anyway
   (seed 0, 60 transitions: 47/50 with r = 3, 48/50 with every row).
-* resampling (``bootstrap``): off by default. With it, each member trains on a bootstrap
-  resample of its rows (Breiman's bagging), so members also differ in the data they saw,
-  not only in their initial weights. Fitted to the per-row tolerance on every row, the
-  members agree wherever the rows push them the same way, right or wrong: Blocks ``main``
-  seed 2 never asked about ``On`` for two blocks two levels apart (0 of 945 ``On``
-  labels), because every member called such pairs true, and its learned ``On`` kept 234
-  false positives (docs/results.md, "Blocks seed 2"). With bootstrap members, 94% of
-  those pairs were above the query threshold at 150 labels, against 15%.
+* resampling (``bootstrap``, on by default since issue 14): each member trains on a
+  bootstrap resample of its rows (Breiman's bagging), so members also differ in the data
+  they saw, not only in their initial weights. Fitted to the per-row tolerance on every
+  row, members agree wherever the rows push them the same way, right or wrong: Blocks
+  ``main`` seed 2 never asked about ``On`` for two blocks two levels apart (0 of 945
+  ``On`` labels), because every member called such pairs true; its learned ``On`` kept
+  234 false positives and it solved 17/50 at 1,000 transitions. With bootstrap members,
+  94% of those pairs were above the query threshold at 150 labels (against 15%), and the
+  same seed solved 50/50 from 400 transitions on. The price is queries: a member is unsure
+  of the rows out of its bag, so more atoms pass the threshold (docs/results.md, "Bootstrap
+  members").
 * scaling (``min_scale``): a column is shifted by its minimum and divided by its range
   only where the range exceeds ``min_scale`` (1): small-range columns (widths, flags) are
   not stretched to [0, 1], so the random first layer does not weigh them like poses.
@@ -133,9 +136,10 @@ class MLPEnsemble(BinaryClassifier):
       (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 1,000 iterations). The paper's
       100,000 Adam steps take minutes per retraining on two cores.
     * ``tol``: stop once every member's loss on every one of its training rows is below
-      this: each member then gives every training example a probability within
-      1 - exp(-tol) of its label, so the ensemble's entropy there stays below the query
-      policy's alpha (0.005 nats: p > 0.995, entropy < 0.034 nats). Fits of predicates
+      this: each member then gives every example in its bag a probability within
+      1 - exp(-tol) of its label, so where every member saw an example the ensemble's
+      entropy stays below the query policy's alpha (0.005 nats: p > 0.995, entropy <
+      0.034 nats); an example out of some bags can stay uncertain. Fits of predicates
       that are easy to separate stop after a few hundred steps. A looser rule, mean
       loss below 0.01, left members so unsure of easy examples that the entropy policy
       asked about Holding twice as often.
@@ -177,7 +181,7 @@ class MLPEnsemble(BinaryClassifier):
         solver: str = "lbfgs",
         history: int = 10,
         common_per_rare: float | None = None,
-        bootstrap: bool = False,
+        bootstrap: bool = True,
         min_scale: float = 1.0,
         random_state: int = 0,
     ) -> None:
@@ -602,8 +606,10 @@ def single_mlp(*, random_state: int = 0, **hyperparameters: Any) -> MLPEnsemble:
     whose ``get_params`` include ``n_members=1``: ``clone`` and ``GridSearchCV`` keep the
     single member without a second class repeating the ensemble's signature. It names
     ``random_state`` so that apl seeds it by that name
-    (:func:`apl.learning.classifier.seed_keyword`).
+    (:func:`apl.learning.classifier.seed_keyword`). It trains on every row unless told
+    ``bootstrap=True``: with one member there is no disagreement for a resample to create.
     """
     if "n_members" in hyperparameters:
         raise TypeError("the single MLP has exactly one member; drop n_members")
-    return MLPEnsemble(n_members=1, random_state=random_state, **hyperparameters)
+    options = {"bootstrap": False, **hyperparameters}  # alone, a resample only loses rows
+    return MLPEnsemble(n_members=1, random_state=random_state, **options)
