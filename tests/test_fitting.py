@@ -89,18 +89,20 @@ def test_the_hand_written_gradient_is_autograds() -> None:
 
 
 def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPlace1D) -> None:
-    """The default solver meets the ensemble's per-row tolerance for every member (Adam at
-    its 4,000-step cap mostly does not), and agrees with the expert on held-out atoms,
-    measured where errors are: balanced accuracy, the true atoms being rare."""
+    """The default solver meets the ensemble's per-row tolerance for every member trained
+    on every row (Adam at its 4,000-step cap mostly does not), and the default ensemble
+    (bootstrap members) agrees with the expert on held-out atoms, measured where errors
+    are: balanced accuracy, the true atoms being rare."""
     X, y = _covers_atoms(domain, 40, "demo")
     Xt, yt = _covers_atoms(domain, 50, "test")
-    clf = MLPEnsemble(random_state=SEED).fit(X, y)
-    assert clf.solver == "lbfgs"
-    assert len(clf.train_loss_) == clf.n_members  # no member dropped
-    p = clf.member_proba(X)  # every member trains on every row
+    every_row = MLPEnsemble(random_state=SEED, bootstrap=False).fit(X, y)
+    assert every_row.solver == "lbfgs"
+    assert len(every_row.train_loss_) == every_row.n_members  # no member dropped
+    p = every_row.member_proba(X)  # every member trains on every row
     loss = -np.log(np.where(y > 0, p, 1.0 - p))
-    assert (loss.max(axis=1) < clf.tol).all()
-    assert clf.n_iter_ < clf._max_iter()
+    assert (loss.max(axis=1) < every_row.tol).all()
+    assert every_row.n_iter_ < every_row._max_iter()
+    clf = MLPEnsemble(random_state=SEED).fit(X, y)  # the default: bootstrap members
     predicted = clf.predict_proba(Xt)[:, 1] > 0.5
     positive = yt.astype(bool)
     balanced = 0.5 * (predicted[positive].mean() + (~predicted[~positive]).mean())
