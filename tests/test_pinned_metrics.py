@@ -7,7 +7,11 @@ Main (lookahead + entropy) and random actions + random queries cover the built-i
 draw from the run's generators. GLIB is left out: at 8935bcc its goal plans were bounded
 by ``glib_timeout`` seconds alone (``glib_max_samples`` came later), so on a loaded
 machine its runs then differed from one another. A change that alters these numbers on
-purpose (a better learner) updates them here and says so.
+purpose (a better learner) updates them here and says so: bootstrap ensemble members
+(issue 14, session 12) did. Their bags of the initial 1 + 1 labelled atoms per predicate
+often hold one class, so the 0-transition classifiers, and the operators learned through
+them from the demonstrations, changed (5 operators became 2); in this tiny budget (3
+members, 200 iterations) `main` then solves none of the 4 tasks.
 """
 
 from __future__ import annotations
@@ -33,16 +37,16 @@ n_members = 3
 #: queries per predicate
 PINNED = {
     "main": [
-        ((0, 0, 0, 6, 5), {}),
-        ((3, 21, 2, 27, 4), {"Covers": 12, "HandEmpty": 1, "Holding": 8}),
-        ((6, 38, 4, 44, 2), {"Covers": 26, "HandEmpty": 4, "Holding": 8}),
-        ((9, 41, 4, 47, 2), {"Covers": 29, "HandEmpty": 4, "Holding": 8}),
+        ((0, 0, 0, 6, 2), {}),
+        ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
+        ((6, 44, 0, 50, 4), {"Covers": 30, "HandEmpty": 4, "Holding": 10}),
+        ((9, 48, 0, 54, 3), {"Covers": 32, "HandEmpty": 5, "Holding": 11}),
     ],
     "random": [
-        ((0, 0, 0, 6, 5), {}),
-        ((3, 9, 0, 15, 4), {"Covers": 6, "Holding": 3}),
+        ((0, 0, 0, 6, 2), {}),
+        ((3, 9, 0, 15, 6), {"Covers": 6, "Holding": 3}),
         ((6, 17, 0, 23, 3), {"Covers": 12, "Holding": 5}),
-        ((9, 23, 0, 29, 3), {"Covers": 14, "HandEmpty": 2, "Holding": 7}),
+        ((9, 23, 0, 29, 4), {"Covers": 14, "HandEmpty": 2, "Holding": 7}),
     ],
 }
 OPTIONS = {
