@@ -18,7 +18,7 @@ from pathlib import Path
 
 import psutil
 import pytest
-from reliability_support import apl_here, fast_toml, metrics
+from reliability_support import ENSEMBLE_OPTIONS, apl_here, fast_toml, metrics
 
 from tests.test_planners import wait_dead
 
@@ -128,9 +128,12 @@ def test_a_relative_planner_path_is_taken_from_the_current_directory(
 
 def test_a_learning_run_goes_on_through_every_kind_of_planner_fault(tmp_path: Path) -> None:
     command, records = _command(tmp_path, "cycle")
+    # members on every row: two bootstrap members' bags of the initial 1 + 1 atoms can hold
+    # one class, and a goal that then "holds initially" calls no planner at all
+    config = fast_toml(tmp_path, ENSEMBLE_OPTIONS + "bootstrap = false\n", ensemble=False)
     result = apl_here(
         "learn", "--transitions", "12", "--tasks", "3", "--eval-every", "1", "--json",
-        "--config", fast_toml(tmp_path), "--out", tmp_path / "run",
+        "--config", config, "--out", tmp_path / "run",
         "--planner", "command", "--planner-command", command, "--planner-memory", "256",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
