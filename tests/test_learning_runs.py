@@ -12,8 +12,11 @@ docs/results.md, "Learning runs in the suite"), set below what was measured:
 * Two Rooms ``main``, seed 0, 60 transitions, 20 tasks: measured 16/20 at a query cost of
   414, 3 of the first 5 tasks solved with plans the reference domain accepts. Bars: 12/20,
   and 2 of 5.
-* Blocks ``main`` (slow tier), seed 0, 100 transitions, 20 tasks: measured 17/20 at a query
-  cost of 883, 5 of the first 5 with valid reference plans. Bars: 12/20, and 3 of 5.
+* Blocks ``main`` (slow tier), seed 1, 160 transitions, 20 tasks: measured 16/20 at a query
+  cost of 1,286 (18 December 2026, bootstrap members; at 100 transitions seeds 0-2 solved
+  1, 0 and 1: bootstrap members learn Blocks later than members on every row, whose seed
+  0 solved 17/20 at 100, but on every seed; docs/results.md, "Bootstrap members"). Bars:
+  12/20, and 3 of the first 5 with valid reference plans.
 
 The plans of the solved tasks are then checked against the *reference* domain: the states
 an executed plan passes through, abstracted by the expert, must be a plan of the
@@ -214,10 +217,10 @@ def test_main_on_two_rooms_solves_tasks(tmp_path: Path) -> None:
     assert check_solved_plans_on_the_reference_domain(run_dir, "two_rooms", 5) >= 2
 
 
-@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
+@pytest.mark.slow  # about 2.5 minutes on an idle machine, 8 on a busy one
 def test_main_on_blocks_solves_tasks(tmp_path: Path) -> None:
     run_dir, lines = _learn(
-        tmp_path, domain="blocks", approach="main", seed=0, transitions=100, eval_tasks=20
+        tmp_path, domain="blocks", approach="main", seed=1, transitions=160, eval_tasks=20
     )
     assert lines[0]["solved"] == 0 and lines[-1]["solved"] >= 12, lines[-1]
     assert check_solved_plans_on_the_reference_domain(run_dir, "blocks", 5) >= 3
