@@ -28,8 +28,8 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
   ``On`` labels), because every member called such pairs true; its learned ``On`` kept
   234 false positives and it solved 17/50 at 1,000 transitions. With bootstrap members,
   94% of those pairs were above the query threshold at 150 labels (against 15%), and the
-  same seed solved 50/50 from 400 transitions on. The price is queries: a member is unsure
-  of the rows out of its bag, so more atoms pass the threshold (docs/results.md, "Bootstrap
+  same seed solved 49-50 of 50 from 400 transitions on. The price is queries: a member is
+  unsure of the rows out of its bag, so more atoms pass the threshold (docs/results.md, "Bootstrap
   members").
 * scaling (``min_scale``): a column is shifted by its minimum and divided by its range
   only where the range exceeds ``min_scale`` (1): small-range columns (widths, flags) are
