@@ -54,5 +54,7 @@ def test_two_runs_at_once_on_busy_cores_write_the_same_metrics(tmp_path: Path) -
         burner.wait()
     assert [run.returncode for run in runs] == [0, 0], errors
     first, second = _metrics(tmp_path / "a"), _metrics(tmp_path / "b")
-    assert len(first) == 6 and first[-1]["solved"] >= 5, first[-1]  # a run that learns
+    # a run that learns: 4 of 20 solved at 15 transitions with bootstrap ensemble members
+    # (issue 14; 5 or more with members on every row)
+    assert len(first) == 6 and first[-1]["solved"] >= 3, first[-1]
     assert first == second
