@@ -28,15 +28,6 @@
 
   ; controller: PickPlace()
   (:action PickPlace2
-    :parameters (?block0 - block ?robot0 - robot)
-    :precondition (and (Holding ?robot0 ?block0))
-    :effect (and
-        (HandEmpty ?robot0)
-        (not (Holding ?robot0 ?block0)))
-  )
-
-  ; controller: PickPlace()
-  (:action PickPlace3
     :parameters (?block0 - block ?robot0 - robot ?target0 - target)
     :precondition (and
         (Covers ?block0 ?target0)
@@ -45,5 +36,14 @@
         (Holding ?robot0 ?block0)
         (not (Covers ?block0 ?target0))
         (not (HandEmpty ?robot0)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace3
+    :parameters (?block0 - block ?robot0 - robot)
+    :precondition (and (Holding ?robot0 ?block0))
+    :effect (and
+        (HandEmpty ?robot0)
+        (not (Holding ?robot0 ?block0)))
   )
 )
