@@ -83,7 +83,7 @@ log = logging.getLogger(__name__)
 Params = list[torch.Tensor]
 
 #: the optimisers ``MLPEnsemble(solver=...)`` accepts, with their default iteration caps
-DEFAULT_MAX_ITER = {"lbfgs": 1000, "adam": 4000}
+DEFAULT_MAX_ITER = {"lbfgs": 400, "adam": 4000}
 SOLVERS = tuple(DEFAULT_MAX_ITER)
 
 #: training steps between two looks at the members' losses (see MLPEnsemble._train)
@@ -131,9 +131,14 @@ class MLPEnsemble(BinaryClassifier):
       On the Covers training set of a 400-transition run (261 rows) Adam's 4,000 steps
       (4-5 s) left a mean training loss of 0.19 and a balanced held-out accuracy of 0.88;
       L-BFGS reached 0.95-0.97 in 400 iterations (1.3 s) and 0.995-0.999 in 1,000
-      (docs/performance.md). ``history``: the L-BFGS memory, in curvature pairs.
+      (docs/performance.md). ``history``: the L-BFGS memory, in curvature pairs: 30, not
+      the usual 10, because late in a PickPlace1D run, where the active learner's
+      ``Covers`` rows crowd the class boundary, no member meets ``tol`` and every fit runs
+      to the cap; there 30 pairs reach in 400 iterations the loss 10 pairs reach in
+      1,000 (666 rows: mean loss 0.10 against 0.09, at half the CPU; session 13 of
+      docs/performance.md, with the learning check).
     * ``max_iter``: the solver's iteration cap; None takes the solver's default
-      (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 1,000 iterations). The paper's
+      (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 400 iterations). The paper's
       100,000 Adam steps take minutes per retraining on two cores.
     * ``tol``: stop once every member's loss on every one of its training rows is below
       this: each member then gives every example in its bag a probability within
@@ -179,7 +184,7 @@ class MLPEnsemble(BinaryClassifier):
         warm_start: bool = False,
         warm_iter: int = 1000,
         solver: str = "lbfgs",
-        history: int = 10,
+        history: int = 30,
         common_per_rare: float | None = None,
         bootstrap: bool = True,
         min_scale: float = 1.0,
@@ -540,13 +545,14 @@ class _Rows:
         labels = self.labels
         rare = labels if labels.sum() <= (~labels).sum() else ~labels
         rare_idx, common_idx = np.flatnonzero(rare), np.flatnonzero(~rare)
-        balance = self.common_per_rare is not None and rare_idx.size > 0
-        n_common = min(common_idx.size, math.ceil((self.common_per_rare or 0) * rare_idx.size))
+        n_common = None
+        if self.common_per_rare is not None and rare_idx.size > 0:
+            n_common = min(common_idx.size, math.ceil(self.common_per_rare * rare_idx.size))
         picks = []
         for seed in seeds:
             rng = np.random.default_rng(seed)
             pick = np.arange(labels.size)
-            if balance:
+            if n_common is not None:
                 pick = np.concatenate([rare_idx, rng.choice(common_idx, n_common, replace=False)])
             if self.bootstrap:
                 pick = rng.choice(pick, pick.size, replace=True)
