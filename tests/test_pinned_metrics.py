@@ -11,9 +11,7 @@ purpose (a better learner) updates them here and says so: bootstrap ensemble mem
 (issue 14, session 12) did. Their bags of the initial 1 + 1 labelled atoms per predicate
 often hold one class, so the 0-transition classifiers, and the operators learned through
 them from the demonstrations, changed (5 operators became 2); in this tiny budget (3
-members, 200 iterations) `main` then solves none of the 4 tasks. The L-BFGS memory of 30
-pairs (issue 13, session 13) did too: after `main`'s first episode it learns 3 operators,
-not 4; every other figure is unchanged.
+members, 200 iterations) `main` then solves none of the 4 tasks.
 """
 
 from __future__ import annotations
@@ -40,7 +38,7 @@ n_members = 3
 PINNED = {
     "main": [
         ((0, 0, 0, 6, 2), {}),
-        ((3, 28, 0, 34, 3), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
+        ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
         ((6, 44, 0, 50, 4), {"Covers": 30, "HandEmpty": 4, "Holding": 10}),
         ((9, 48, 0, 54, 3), {"Covers": 32, "HandEmpty": 5, "Holding": 11}),
     ],

@@ -131,15 +131,16 @@ class MLPEnsemble(BinaryClassifier):
       On the Covers training set of a 400-transition run (261 rows) Adam's 4,000 steps
       (4-5 s) left a mean training loss of 0.19 and a balanced held-out accuracy of 0.88;
       L-BFGS reached 0.95-0.97 in 400 iterations (1.3 s) and 0.995-0.999 in 1,000
-      (docs/performance.md). ``history``: the L-BFGS memory, in curvature pairs: 30, not
-      the usual 10, because late in a PickPlace1D run, where the active learner's
-      ``Covers`` rows crowd the class boundary, no member meets ``tol`` and every fit runs
-      to the cap; there 30 pairs reach in 400 iterations the loss 10 pairs reach in
-      1,000 (666 rows: mean loss 0.10 against 0.09, at half the CPU; session 13 of
-      docs/performance.md, with the learning check).
+      (docs/performance.md). ``history``: the L-BFGS memory, in curvature pairs (30
+      pairs fit PickPlace1D's ``Covers`` faster, but Blocks' ``On``, trained on every atom
+      of 20 demonstrations, then got 43 atoms of 5,720 scenes wrong instead of 3).
     * ``max_iter``: the solver's iteration cap; None takes the solver's default
-      (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 400 iterations). The paper's
-      100,000 Adam steps take minutes per retraining on two cores.
+      (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 400 iterations). 400, not 1,000:
+      late in a PickPlace1D run the active learner's ``Covers`` rows crowd the class
+      boundary, no member meets ``tol``, and every fit ran to the cap (666 rows: 4.5 s
+      CPU at 1,000, 2.2 s at 400, held-out accuracy 1.0 either way; docs/performance.md,
+      session 13). The paper's 100,000 Adam steps take minutes per retraining on two
+      cores.
     * ``tol``: stop once every member's loss on every one of its training rows is below
       this: each member then gives every example in its bag a probability within
       1 - exp(-tol) of its label, so where every member saw an example the ensemble's
@@ -184,7 +185,7 @@ class MLPEnsemble(BinaryClassifier):
         warm_start: bool = False,
         warm_iter: int = 1000,
         solver: str = "lbfgs",
-        history: int = 30,
+        history: int = 10,
         common_per_rare: float | None = None,
         bootstrap: bool = True,
         min_scale: float = 1.0,
