@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -28,7 +29,13 @@ def test_a_second_writer_is_refused_and_the_first_run_is_whole(tmp_path: Path) -
     while not (out / "config.json").exists():  # the first one owns the folder by now
         assert first.poll() is None and time.monotonic() < deadline, first.communicate()
         time.sleep(0.05)
-    second = apl("learn", *FAST_ARGS, "--config", toml, "--seed", "4", "--out", out)
+    # paused while the second starts: on a fast machine this short run could otherwise end,
+    # and let its lock go, before the second had imported apl
+    first.send_signal(signal.SIGSTOP)
+    try:
+        second = apl("learn", *FAST_ARGS, "--config", toml, "--seed", "4", "--out", out)
+    finally:
+        first.send_signal(signal.SIGCONT)
     line = one_line_error(second)
     assert f"is in use by apl process {first.pid}" in line
     _, err = first.communicate(timeout=300)
