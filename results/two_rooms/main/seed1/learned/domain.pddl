@@ -16,7 +16,9 @@
   ; controller: MoveTableToDial(?robot0, ?dial0)
   (:action MoveTableToDial0
     :parameters (?robot0 - robot ?dial0 - dial)
-    :precondition (and (NextToTable ?robot0))
+    :precondition (and
+        (GripperOpen ?robot0)
+        (NextToTable ?robot0))
     :effect (and
         (NextToDial ?robot0 ?dial0)
         (not (NextToTable ?robot0)))
