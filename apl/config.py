@@ -169,6 +169,16 @@ class LearnConfig:
     def query_policy_name(self) -> str:
         return self.query_policy or APPROACHES[self.approach][1]
 
+    @property
+    def explorer_departs(self) -> bool:
+        """Whether the explorer is not the approach's own (``--explorer hybrid``)."""
+        return self.explorer_name != APPROACHES[self.approach][0]
+
+    @property
+    def query_policy_departs(self) -> bool:
+        """Whether the query policy is not the approach's own (``--query-policy bald``)."""
+        return self.query_policy_name != APPROACHES[self.approach][1]
+
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["classifier_options"] = dict(self.classifier_options)

@@ -10,6 +10,7 @@ episodes. Evaluation also runs once before exploration, at 0 transitions.
 The run directory::
 
     config.json        the LearnConfig
+    build.json         the apl commit that started it, and each resume's (apl.provenance)
     metrics.jsonl      one line per evaluation
     checkpoint.json    data, counters and generator states after the last episode
     learned/domain.pddl, learned/problems/*.pddl   the current learned operators and tasks
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from apl import checkpoint as ckpt
+from apl import provenance
 from apl.abstraction import all_ground_atoms
 from apl.background import Background, BackgroundError
 from apl.config import LearnConfig
@@ -245,6 +247,7 @@ class Run:
         remove_temporaries(self.dir)  # left by an attempt killed before its first checkpoint
         self.files.metrics.unlink(missing_ok=True)  # and so may a metrics line
         atomic_write_json(self.files.config, self.config.to_json())
+        provenance.record_start(self.files.build)
         if self.parts.plugin_folders:
             atomic_write_json(self.files.plugins, {"folders": self.parts.plugin_folders})
         learner = self.parts.learner
@@ -318,6 +321,7 @@ class Run:
         """Continue from the checkpoint: load it, and drop metrics written after it."""
         self.load()
         remove_temporaries(self.dir)  # writes the stopped process never finished
+        provenance.record_resume(self.files.build)
         path = self.files.metrics
         lines = _counted_metrics(path, self.progress.metrics_lines)
         if lines:

@@ -9,7 +9,8 @@ that ``apl report`` reads are copied into ``RESULTS/<domain>/<cell>/seed<k>/``::
     learned/domain.pddl   the final learned operators (Table 1 reads its predicates)
     snapshots/*.npz  Covers snapshots, only for ``main`` runs in the paper's setup (the
                      Covers figure reads no others), compacted: see :func:`compact_snapshot`
-    summary.json     wall time, transitions, final solved, query cost, build commit
+    summary.json     wall time, transitions, final solved, query cost, build commit (from
+                     the run's build.json, :mod:`apl.provenance`)
 
 and nothing else (no checkpoint, no log, no learned problems). ``<cell>`` is the
 approach, with the departures from the paper's setup appended (``main-mlp`` for the
@@ -26,7 +27,6 @@ import json
 import os
 import re
 import shutil
-import subprocess
 import tempfile
 from dataclasses import dataclass
 from datetime import datetime
@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from apl import provenance
 from apl.config import LearnConfig
 from apl.io import atomic_write_json
 from apl.loop import config_changes, read_config
@@ -55,19 +56,31 @@ class ResultsError(ValueError):
 def cell_name(config: LearnConfig) -> str:
     """The cell folder of a run: its approach, then each departure from the paper's setup.
 
-    The departures are the three settings the paper varies (classifier, label noise,
+    The departures are an explorer or query policy other than the approach's (apl's own,
+    beyond the paper) and the three settings the paper varies (classifier, label noise,
     transition noise), as in :func:`apl.report.runs.condition`: ``main``, ``main-mlp``,
-    ``main-label-noise-0.05``. Runs differing in anything else (budget, tasks) share a
-    cell name, and the results folder holds one of them per seed (see :func:`check_same`).
+    ``main-label-noise-0.05``, ``main-explore-hybrid``,
+    ``main-query-bald-label-noise-0.1``. Runs differing in anything else (budget, tasks)
+    share a cell name, and the results folder holds one of them per seed (see
+    :func:`check_same`).
     """
     parts = [config.approach]
+    if config.explorer_departs:
+        parts.append(f"explore-{_safe(config.explorer_name)}")
+    if config.query_policy_departs:
+        parts.append(f"query-{_safe(config.query_policy_name)}")
     if config.classifier != DEFAULTS.classifier:
-        parts.append(_UNSAFE.sub("_", config.classifier).strip("_.") or "classifier")
+        parts.append(_safe(config.classifier))
     if config.label_noise > 0:
         parts.append(f"label-noise-{config.label_noise:g}")
     if config.transition_noise > 0:
         parts.append(f"transition-noise-{config.transition_noise:g}")
     return "-".join(parts)
+
+
+def _safe(name: str) -> str:
+    """A plugin name as a folder-name part (``sklearn:x.Y`` -> ``sklearn_x.Y``)."""
+    return _UNSAFE.sub("_", name).strip("_.") or "plugin"
 
 
 def cell_path(results: Path, config: LearnConfig) -> Path:
@@ -176,7 +189,7 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
     metrics = RunDir(run_dir).read_metrics()
     final = metrics[-1]
     wall, source = run_wall_s(run_dir, metrics)
-    commit, dirty = build_commit()
+    commit, dirty, commit_source = run_build(run_dir)
     return {
         "domain": config.domain,
         "cell": cell_name(config),
@@ -193,9 +206,22 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
         "eval_s": round(sum(eval_seconds(m) for m in metrics), 1),
         "commit": commit,
         "commit_dirty": dirty,
+        "commit_source": commit_source,
         "source": str(run_dir.resolve()),
         "added": datetime.now().astimezone().isoformat(timespec="seconds"),
     }
+
+
+def run_build(run_dir: Path) -> tuple[str | None, bool | None, str]:
+    """The build that made the run, and where that comes from: the run's build.json
+    (``run``; its latest resume's build where it was resumed), else, for a run older than
+    that file, the checkout adding it (``adding checkout``)."""
+    recorded = provenance.read(RunDir(run_dir).build)
+    if recorded is not None:
+        last = (recorded.get("resumed") or [recorded])[-1]
+        return last.get("commit"), last.get("dirty"), "run"
+    commit, dirty = provenance.build_commit()
+    return commit, dirty, "adding checkout"
 
 
 def eval_seconds(line: dict[str, Any]) -> float:
@@ -220,27 +246,6 @@ def run_wall_s(run_dir: Path, metrics: list[dict[str, Any]]) -> tuple[float | No
     if start.is_file() and end.is_file():
         return end.stat().st_mtime - start.stat().st_mtime, "file times"
     return None, "unknown"
-
-
-def build_commit() -> tuple[str | None, bool | None]:
-    """apl's ``git rev-parse --short HEAD`` and whether tracked files differ from it.
-
-    The commit is the build that added the cell (a sweep adds each cell as it finishes,
-    with the build that ran it); None outside a git checkout.
-    """
-    here = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
-            text=True, timeout=10, check=True,
-        ).stdout.strip()  # fmt: skip
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-            capture_output=True, text=True, timeout=30, check=True,
-        ).stdout  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return None, None
-    return head or None, bool(status.strip())
 
 
 @dataclass(frozen=True)

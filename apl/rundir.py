@@ -11,6 +11,7 @@ is the one place that knows the layout, so a file renamed or added is changed he
         metrics.jsonl        one line per evaluation
         log.txt              apl's log for the run
         plugins.json         the drop-in plugin folders the run used, if any
+        build.json           the apl commit that started the run, and each resume's (apl.provenance)
         learned/domain.pddl  the current learned operators
         learned/problems/    each test task as a PDDL problem over them
         snapshots/           Covers snapshots (PickPlace1D): PREDICATE_epNNNN.npz
@@ -53,6 +54,10 @@ class RunDir:
     @property
     def plugins(self) -> Path:
         return self.path / "plugins.json"
+
+    @property
+    def build(self) -> Path:
+        return self.path / "build.json"
 
     @property
     def lock(self) -> Path:

@@ -32,8 +32,8 @@ if TYPE_CHECKING:
 
 
 #: sweep's parameters that set LearnConfig keys, each named as its key
-_KEYS = ("transitions", "eval_every", "eval_tasks", "max_episodes", "classifier", "planner",
-         "label_noise", "transition_noise")  # fmt: skip
+_KEYS = ("transitions", "eval_every", "eval_tasks", "max_episodes", "explorer", "query_policy",
+         "classifier", "planner", "label_noise", "transition_noise")  # fmt: skip
 
 
 @app.command()
@@ -68,6 +68,16 @@ def sweep(
     eval_tasks: int = learn_option("eval_tasks", "--tasks", help="Evaluation tasks."),
     max_episodes: int | None = learn_option(
         "max_episodes", show_default="budget / horizon", help="Cap on episodes."
+    ),
+    explorer: str | None = learn_option(
+        "explorer",
+        show_default="each approach's",
+        **plugin_choice("explorers", "Explorer of every cell"),
+    ),
+    query_policy: str | None = learn_option(
+        "query_policy",
+        show_default="each approach's",
+        **plugin_choice("query_policies", "Query policy of every cell"),
     ),
     classifier: str = learn_option(
         "classifier", **plugin_choice("classifiers", "Predicate classifier")

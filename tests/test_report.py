@@ -79,9 +79,11 @@ def runs_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
         write_run(root, "pickplace1d", "main", seed, classifier="mlp")
         write_run(root, "pickplace1d", "main", seed, label_noise=0.05)
         write_run(root, "pickplace1d", "main", seed, transition_noise=0.015)
+        write_run(root, "pickplace1d", "main", seed, label_noise=0.05, query_policy="bald")
     for seed in (0, 1):
         write_run(root, "blocks", "main", seed)
         write_run(root, "blocks", "ask-all", seed)
+        write_run(root, "blocks", "main", seed, explorer="hybrid")
     (root / "not-a-run").mkdir()
     (root / "not-a-run" / "metrics.jsonl").write_text("")  # no config.json: ignored
     return root
@@ -124,6 +126,10 @@ def test_conditions_name_departures_from_the_paper_setup() -> None:
     assert condition(LearnConfig(approach="glib", classifier="mlp")) == "glib (mlp)"
     assert condition(LearnConfig(label_noise=0.05)) == "main (label noise 0.05)"
     assert condition(LearnConfig(transition_noise=0.015)) == "main (transition noise 0.015)"
+    bald = LearnConfig(query_policy="bald", label_noise=0.1)
+    assert condition(bald) == "main (bald queries, label noise 0.1)"
+    assert condition(LearnConfig(explorer="hybrid")) == "main (hybrid explorer)"
+    assert condition(LearnConfig(explorer="lookahead")) == "main"  # the approach's own
 
 
 def test_report_needs_runs(tmp_path: Path) -> None:
@@ -137,7 +143,7 @@ def test_report_writes_every_figure_and_table(runs_root: Path, report_dir: Path)
     out = report_dir
     names = {p.name for p in out.iterdir()} - {"summary.md"}
     for figure in ("main_results", "failures", "ensemble_ablation", "noisy_transitions",
-                   "noisy_labels"):  # fmt: skip
+                   "noisy_labels", "noisy_labels_query_policies", "explorers"):  # fmt: skip
         assert {f"{figure}.png", f"{figure}.csv"} <= names
         assert (out / f"{figure}.png").stat().st_size > 10_000
     assert {"query_percentages.csv", "query_percentages.md", "runs.csv"} <= names
@@ -145,7 +151,7 @@ def test_report_writes_every_figure_and_table(runs_root: Path, report_dir: Path)
     for name in names:
         assert f"({name})" in summary or name == "query_percentages.md"
     assert "No `main` run with snapshots" in summary  # these hand-written runs have none
-    assert len(read_csv(out / "runs.csv")) == len(find_runs([runs_root])) == 22
+    assert len(read_csv(out / "runs.csv")) == len(find_runs([runs_root])) == 27
 
 
 def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_dir: Path) -> None:
@@ -178,6 +184,10 @@ def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_d
     assert checked > 50 and clipped > 5
     noisy = read_csv(out / "noisy_labels.csv")
     assert {r["condition"] for r in noisy} == {"main", "main (label noise 0.05)"}
+    policies = {r["condition"] for r in read_csv(out / "noisy_labels_query_policies.csv")}
+    assert policies == {"main", "main (label noise 0.05)", "main (bald queries, label noise 0.05)"}
+    explorers = {(r["domain"], r["condition"]) for r in read_csv(out / "explorers.csv")}
+    assert explorers == {("blocks", "main"), ("blocks", "main (hybrid explorer)")}
     no_actions = [r for r in rows if r["condition"] == "no-actions" and r["metric"] == "solved"]
     assert [r["transitions"] for r in no_actions] == ["0"]  # one point
 

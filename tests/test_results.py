@@ -70,6 +70,10 @@ def test_add_keeps_only_a_finished_run_s_small_files(runs: list[Path], tmp_path:
     assert summary["wall_s"] is not None and summary["wall_s"] >= 0
     assert summary["eval_s"] >= 0 and summary["cell"] == "main"
     assert summary["commit"] is None or len(summary["commit"]) >= 7
+    # the commit is the run's own build (build.json, written when it started), not the
+    # adding checkout's: a run made in one checkout and added from another keeps its build
+    assert summary["commit_source"] == "run"
+    assert summary["commit"] == json.loads((runs[0] / "build.json").read_text())["commit"]
     # compacted snapshots: the mean in float16, no entropy; a third of the size or less
     for name in snapshots:
         with np.load(cell / name) as snap, np.load(runs[0] / name) as whole:
@@ -82,6 +86,15 @@ def test_add_keeps_only_a_finished_run_s_small_files(runs: list[Path], tmp_path:
     again = one_line_error(apl_here("results", "add", runs[0], "--results", results))
     assert "already holds this cell" in again and "--replace" in again
     assert apl_here("results", "add", runs[0], "--results", results, "--replace").returncode == 0
+    elsewhere = tmp_path / "made-elsewhere"  # a run another checkout made, then resumed
+    shutil.copytree(runs[0], elsewhere)
+    (elsewhere / "build.json").write_text(json.dumps(
+        {"commit": "feedbee", "dirty": False, "started": None,
+         "resumed": [{"commit": "c0ffee1", "dirty": True, "at": None}]}
+    ))  # fmt: skip
+    assert apl_here("results", "add", elsewhere, "--results", results, "--replace").returncode == 0
+    summary = json.loads((cell / "summary.json").read_text())
+    assert (summary["commit"], summary["commit_dirty"]) == ("c0ffee1", True)
     listed = apl_here("results", "list", "--results", results)
     assert "pickplace1d/main/seed0  12 transitions" in listed.stdout
 
@@ -187,6 +200,11 @@ def test_cell_names_keep_the_ablation_apart() -> None:
     assert cell_name(fast_config(approach="glib", label_noise=0.05)) == "glib-label-noise-0.05"
     knn = fast_config(classifier="sklearn:sklearn.neighbors.KNeighborsClassifier")
     assert cell_name(knn) == "main-sklearn_sklearn.neighbors.KNeighborsClassifier"
+    # apl's explorers and query policies beyond the paper get cells of their own
+    bald = fast_config(query_policy="bald", label_noise=0.1)
+    assert cell_name(bald) == "main-query-bald-label-noise-0.1"
+    assert cell_name(fast_config(domain="blocks", explorer="hybrid")) == "main-explore-hybrid"
+    assert cell_name(fast_config(explorer="lookahead")) == "main"  # main's own explorer
 
 
 def test_a_cell_run_before_a_config_key_existed_is_the_same_run(tmp_path: Path) -> None:

@@ -70,6 +70,10 @@ class RunData:
 def condition(config: LearnConfig) -> str:
     """The line a run is drawn on: its approach and how it departs from the paper's setup."""
     notes = []
+    if config.explorer_departs:
+        notes.append(f"{config.explorer_name} explorer")
+    if config.query_policy_departs:
+        notes.append(f"{config.query_policy_name} queries")
     if config.classifier != DEFAULTS.classifier:
         notes.append(config.classifier)
     if config.label_noise > 0:

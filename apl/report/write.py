@@ -12,6 +12,9 @@ averaging in :mod:`apl.report.curves`.
   budgets (appendix);
 * ``ensemble_ablation``: ``main`` with each classifier that was run (appendix);
 * ``noisy_transitions``, ``noisy_labels``: ``main`` against ``main`` with noise (appendix);
+* ``noisy_labels_query_policies``, ``explorers``: beyond the paper, ``main`` with another
+  query policy under label noise (``bald``), and with another explorer (``hybrid``)
+  against ``main`` and ``glib``;
 * ``covers``: Figure 4 (``fig:exploration_over_time``) from one ``main`` run's snapshots;
 * ``runs.csv``: every run's last evaluation, its evaluations' time (``eval_s``) and its
   elapsed time (``elapsed_s``: the loop's, or a results cell's summary.json ``wall_s``,
@@ -128,13 +131,14 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     md.append("## Failure analysis\n")
     md.append(_failures(groups, paper, curves, float(max(tasks)), out, report) if paper else
               "No run in the paper's setup.\n")  # fmt: skip
-    for name, title, wanted, hint in _VARIANTS:
-        md.append(f"## {title}\n")
-        variants = sorted({r.condition for r in runs if wanted(r)})
-        if variants and "main" in conditions:
-            md.append(figure(name, title, ["main", *variants], main_metrics, among=variants))
+    for v in _VARIANTS:
+        md.append(f"## {v.title}\n")
+        variants = sorted({r.condition for r in runs if v.wanted(r)}, key=condition_order)
+        base = [c for c in v.base if c in conditions]
+        if variants and "main" in base:
+            md.append(figure(v.name, v.title, [*base, *variants], main_metrics, among=variants))
         else:
-            md.append(f"Not in these runs: it needs `main` runs and {hint}.\n")
+            md.append(f"Not in these runs: it needs `main` runs and {v.hint}.\n")
     md.append("## Covers over time (the paper's Figure 4)\n")
     md.append(_covers(runs, out, report))
     md.append(_runs_csv(runs, out, report))
@@ -144,17 +148,6 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     report.summary.write_text("\n".join(md))
     _remove_stale(out, report)
     return report
-
-
-#: every file a report may write; one this report did not write is an older report's
-_FIGURES = ("main_results", "failures", "ensemble_ablation", "noisy_transitions",
-            "noisy_labels", "covers")  # fmt: skip
-WRITTEN = (
-    *(f"{stem}.{ext}" for stem in _FIGURES for ext in ("png", "csv")),
-    "query_percentages.csv",
-    "query_percentages.md",
-    "runs.csv",
-)
 
 
 def _remove_stale(out: Path, report: Report) -> None:
@@ -168,36 +161,80 @@ def _remove_stale(out: Path, report: Report) -> None:
             (out / name).unlink(missing_ok=True)
 
 
-def _main_with(r: RunData, classifier: bool, labels: bool, transitions: bool) -> bool:
-    """A ``main`` run that departs from the paper's setup in exactly the named settings."""
+def _main_with(
+    r: RunData,
+    classifier: bool = False,
+    labels: bool = False,
+    transitions: bool = False,
+    explorer: bool = False,
+    queries: bool | None = False,
+) -> bool:
+    """A ``main`` run that departs from the paper's setup in exactly the named settings
+    (``queries=None``: with or without its own query policy)."""
     c = r.config
     return (
         c.approach == "main"
         and (c.classifier != DEFAULTS.classifier) == classifier
         and (c.label_noise > 0) == labels
         and (c.transition_noise > 0) == transitions
+        and c.explorer_departs == explorer
+        and (queries is None or c.query_policy_departs == queries)
     )
 
 
-_VARIANTS: tuple[tuple[str, str, Callable[[RunData], bool], str], ...] = (
-    (
+@dataclass(frozen=True)
+class _Variant:
+    """A figure of variants drawn against base conditions of the paper's setup."""
+
+    name: str
+    title: str
+    wanted: Callable[[RunData], bool]
+    hint: str  # what runs it needs, for the line written when there are none
+    base: tuple[str, ...] = ("main",)
+
+
+_VARIANTS = (
+    _Variant(
         "ensemble_ablation",
         "Ensemble ablation",
-        lambda r: _main_with(r, classifier=True, labels=False, transitions=False),
+        lambda r: _main_with(r, classifier=True),
         "`main` runs with another classifier (`apl sweep --approaches main --classifier mlp`)",
     ),
-    (
+    _Variant(
         "noisy_transitions",
         "Noisy transitions",
-        lambda r: _main_with(r, classifier=False, labels=False, transitions=True),
+        lambda r: _main_with(r, transitions=True),
         "`main` runs with `--transition-noise 0.015`",
     ),
-    (
+    _Variant(
         "noisy_labels",
         "Noisy labels",
-        lambda r: _main_with(r, classifier=False, labels=True, transitions=False),
+        lambda r: _main_with(r, labels=True),
         "`main` runs with `--label-noise 0.05`",
     ),
+    _Variant(
+        "noisy_labels_query_policies",
+        "Query policies under label noise (beyond the paper)",
+        lambda r: _main_with(r, labels=True, queries=None),
+        "`main` runs with `--label-noise`, with and without `--query-policy bald`",
+    ),
+    _Variant(
+        "explorers",
+        "Explorers (beyond the paper)",
+        lambda r: _main_with(r, explorer=True),
+        "`main` runs with another explorer (`apl sweep --approaches main --explorer hybrid`)",
+        base=("main", "glib"),
+    ),
+)
+
+
+#: every file a report may write; one this report did not write is an older report's
+_FIGURES = ("main_results", "failures", *(v.name for v in _VARIANTS), "covers")
+WRITTEN = (
+    *(f"{stem}.{ext}" for stem in _FIGURES for ext in ("png", "csv")),
+    "query_percentages.csv",
+    "query_percentages.md",
+    "runs.csv",
 )
 
 
