@@ -12,13 +12,25 @@ purpose (a better learner) updates them here and says so: bootstrap ensemble mem
 often hold one class, so the 0-transition classifiers, and the operators learned through
 them from the demonstrations, changed (5 operators became 2); in this tiny budget (3
 members, 200 iterations) `main` then solves none of the 4 tasks.
+
+`main`'s last line also depends on the processor. Its entropy decisions sit close to the
+threshold, and torch and MKL pick kernels by instruction set (AVX-512 on the Intel Xeon of
+session 13, AVX2 on the AMD EPYC of session 14), which round differently. The lines
+agreed until 6 transitions, then differed by two queries at 9. Pinning the kernels
+(``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``, ``OPENBLAS_CORETYPE``) changed the numbers again
+but did not make them the Intel ones. So `main`'s pin is kept per platform (vendor and
+torch's CPU capability). On a platform with no pin of its own, the test is skipped, and
+the skip message prints the lines to pin. The random case draws no decision from the
+classifiers' rounding, and it is the same everywhere.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
+import torch
 from reliability_support import apl, metrics
 
 #: a short PickPlace1D run that solves some tasks: 9 transitions, 4 evaluation tasks
@@ -35,20 +47,46 @@ n_members = 3
 
 #: per metrics line: (transitions, query cost, solved, labelled atoms, operators) and the
 #: queries per predicate
-PINNED = {
-    "main": [
-        ((0, 0, 0, 6, 2), {}),
-        ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
-        ((6, 44, 0, 50, 4), {"Covers": 30, "HandEmpty": 4, "Holding": 10}),
-        ((9, 48, 0, 54, 3), {"Covers": 32, "HandEmpty": 5, "Holding": 11}),
-    ],
-    "random": [
-        ((0, 0, 0, 6, 2), {}),
-        ((3, 9, 0, 15, 6), {"Covers": 6, "Holding": 3}),
-        ((6, 17, 0, 23, 3), {"Covers": 12, "Holding": 5}),
-        ((9, 23, 0, 29, 4), {"Covers": 14, "HandEmpty": 2, "Holding": 7}),
-    ],
+_MAIN_START = [
+    ((0, 0, 0, 6, 2), {}),
+    ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
+    ((6, 44, 0, 50, 4), {"Covers": 30, "HandEmpty": 4, "Holding": 10}),
+]
+PINNED: dict[str, dict[str, list[Any]]] = {
+    "main": {
+        "GenuineIntel/AVX512": [
+            *_MAIN_START,
+            ((9, 48, 0, 54, 3), {"Covers": 32, "HandEmpty": 5, "Holding": 11}),
+        ],
+        "AuthenticAMD/AVX2": [
+            *_MAIN_START,
+            ((9, 50, 0, 56, 4), {"Covers": 35, "HandEmpty": 5, "Holding": 10}),
+        ],
+    },
+    "random": {
+        "any": [
+            ((0, 0, 0, 6, 2), {}),
+            ((3, 9, 0, 15, 6), {"Covers": 6, "Holding": 3}),
+            ((6, 17, 0, 23, 3), {"Covers": 12, "Holding": 5}),
+            ((9, 23, 0, 29, 4), {"Covers": 14, "HandEmpty": 2, "Holding": 7}),
+        ],
+    },
 }
+
+
+def platform() -> str:
+    """The processor's vendor and the instruction set torch's kernels use here."""
+    vendor = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("vendor_id"):
+                vendor = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{vendor}/{torch.backends.cpu.get_cpu_capability()}"
+
+
 OPTIONS = {
     "main": ["--approach", "main"],
     "random": ["--explorer", "random", "--query-policy", "random"],
@@ -70,4 +108,8 @@ def test_a_short_run_gives_its_pinned_metrics(case: str, tmp_path: Path) -> None
         )
         for r in metrics(run)
     ]
-    assert got == PINNED[case]
+    pins = PINNED[case]
+    expected = pins.get("any", pins.get(platform()))
+    if expected is None:
+        pytest.skip(f"no {case} pin for platform {platform()}; its lines here: {got}")
+    assert got == expected
