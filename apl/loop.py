@@ -321,12 +321,12 @@ class Run:
         """Continue from the checkpoint: load it, and drop metrics written after it."""
         self.load()
         remove_temporaries(self.dir)  # writes the stopped process never finished
-        provenance.record_resume(self.files.build)
         path = self.files.metrics
         lines = _counted_metrics(path, self.progress.metrics_lines)
         if lines:
             self.last_eval = json.loads(lines[-1])
         atomic_write_text(path, "".join(lines))
+        provenance.record_resume(self.files.build)  # last: a refused resume writes nothing
 
     def explore(self, on_progress: ProgressHook | None = None) -> None:
         """Episodes until the budget or the episode cap is reached."""

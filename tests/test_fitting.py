@@ -21,7 +21,7 @@ from apl.learning.sampler_learning import (
     learn_samplers,
     signature,
 )
-from apl.plugins.classifiers.neural import MLPEnsemble, _loss_and_grad
+from apl.plugins.classifiers.neural import MLPEnsemble, _held_rows, _loss_and_grad
 
 SEED = 0
 
@@ -86,6 +86,29 @@ def test_the_hand_written_gradient_is_autograds() -> None:
     rows, grad = _loss_and_grad([p.detach() for p in leaves], X, y, w)
     torch.testing.assert_close(rows, ensemble._row_losses(leaves, X, y).detach())
     torch.testing.assert_close(grad, expected)
+
+
+def test_dropping_the_rows_out_of_a_members_bag_changes_no_loss_or_gradient() -> None:
+    """Training computes each member's bootstrap bag only (``_held_rows``); each member's
+    loss and gradient must be those over every distinct row, where the rest weigh 0."""
+    rng = np.random.default_rng(0)
+    X = rng.uniform(size=(300, 4))
+    y = (X[:, 0] > X[:, 1]).astype(np.int64)
+    ensemble = MLPEnsemble(n_members=4)
+    ensemble.n_features_in_ = X.shape[1]
+    ensemble.low_, ensemble.scale_ = X.min(axis=0), np.ptp(X, axis=0)
+    every = ensemble._distinct(X, y).members([5, 6, 7, 8])
+    held = _held_rows(*every)
+    assert held[0].shape[1] < 0.75 * every[0].shape[1]  # about a third was out of the bags
+    assert torch.equal((held[2] > 0).sum(dim=1), (every[2] > 0).sum(dim=1))
+    params = [p.double() for p in ensemble._init([1, 2, 3, 4])]
+    full_rows, full_grad = _loss_and_grad(params, every[0].double(), every[1].double(), every[2])
+    rows, grad = _loss_and_grad(params, held[0].double(), held[1].double(), held[2])
+    torch.testing.assert_close(grad, full_grad, rtol=1e-10, atol=1e-12)
+    loss = (rows * held[2]).sum(dim=1)
+    torch.testing.assert_close(loss, (full_rows * every[2]).sum(dim=1), rtol=1e-12, atol=0)
+    no_bag = ensemble._distinct(X, y).members([5, 6])[:2]
+    assert _held_rows(*no_bag, torch.full((2, 300), 1 / 300))[0] is no_bag[0]  # nothing left out
 
 
 def test_lbfgs_ensemble_fits_every_row_and_agrees_with_the_expert(domain: PickPlace1D) -> None:

@@ -62,6 +62,8 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
             data["progress"].pop("elapsed_s")
             data.pop("sha256")  # of the content, seconds included
             out[name] = json.dumps(data, sort_keys=True).encode()
+        elif name == "build.json":  # which build ran, not what it computed: the start's
+            out[name] = str(json.loads(path.read_text())["commit"]).encode()  # (resumes add theirs)
         elif name not in ("metrics.jsonl", "log.txt"):  # metrics: compared without times
             out[name] = path.read_bytes()  # the log: timestamps, and a killed run's lines
     return out

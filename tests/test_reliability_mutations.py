@@ -151,13 +151,15 @@ def _mutations(name: str, data: bytes, count: int, seed: int) -> list[tuple[str,
 #: what the command makes before it reads anything: the run folder's lock (it stays, by
 #: design: tests/test_runlock.py) and the log it appends to (a run made in-process has none)
 _MADE_BY_THE_COMMAND = {".apl.lock", "log.txt"}
+#: and build.json, which a resume that succeeds stamps with its build and the time of day
+_NOT_COMPARED = _MADE_BY_THE_COMMAND | {"build.json"}
 
 
 def _files(run_dir: Path) -> dict[str, bytes]:
     return {
         str(p.relative_to(run_dir)): p.read_bytes()
         for p in run_dir.rglob("*")
-        if p.is_file() and p.name not in _MADE_BY_THE_COMMAND
+        if p.is_file() and p.name not in _NOT_COMPARED
     }
 
 

@@ -315,7 +315,8 @@ class MLPEnsemble(BinaryClassifier):
             old = (self.low_, self.scale_)
             self.low_, self.scale_ = low, scale
             rows = self._distinct(X, y)
-            Xs, ys, ws = rows.members([self.random_state + i for i in range(weight.shape[0])])
+            seeds = [self.random_state + i for i in range(weight.shape[0])]
+            Xs, ys, ws = _held_rows(*rows.members(seeds))
             params, steps = self._train(start, Xs, ys, ws, self.warm_iter)
             losses, failed = self._assess(params, Xs, ys, ws)
         if failed.any():
@@ -332,7 +333,7 @@ class MLPEnsemble(BinaryClassifier):
     ) -> tuple[Params, NDArray[np.float64], NDArray[np.bool_]]:
         """Train fresh weights for members ``todo``, batch by batch; their losses and failures."""
         seeds = [self.random_state + i + attempt * self.n_members for i in todo]
-        Xs, ys, ws = rows.members(seeds)
+        Xs, ys, ws = _held_rows(*rows.members(seeds))
         size = max(1, self.batch_rows // Xs.shape[1])
         params: list[Params] = []
         steps = 0
@@ -566,6 +567,31 @@ class _Rows:
             self.y.expand(k, u),
             torch.as_tensor(counts, dtype=torch.float64),
         )
+
+
+def _held_rows(
+    X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The members' rows of :meth:`_Rows.members` less those of weight 0: (k, r, d),
+    (k, r) and (k, r), member j's row i its i-th row of nonzero weight, padded to the
+    longest with rows of weight 0.
+
+    A bootstrap bag leaves about a third of the rows out, and a row of weight 0 adds
+    nothing to a member's loss or gradient, yet computing it was a third of every
+    training step (a Covers set of 666 rows: 6.8 CPU s for 400 L-BFGS iterations of 10
+    members, 3.4-4.0 s with the rows dropped; bench/classifiers.py's data). Returned as
+    given when no row has weight 0.
+    """
+    held = w > 0
+    if bool(held.all()):
+        return X, y, w
+    counts = held.sum(dim=1)
+    # stable sort puts each member's held rows first, in their order
+    order = torch.argsort((~held).to(torch.int8), dim=1, stable=True)[:, : int(counts.max())]
+    pad = torch.arange(order.shape[1])[None, :] >= counts[:, None]
+    rows = X.gather(1, order[..., None].expand(-1, -1, X.shape[-1]))
+    weights = w.gather(1, order).masked_fill(pad, 0.0)
+    return rows, y.gather(1, order), weights
 
 
 def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
