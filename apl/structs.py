@@ -143,9 +143,19 @@ class State:
         return new
 
     def allclose(self, other: State, atol: float = 1e-9) -> bool:
+        """Whether both states have the same objects, each feature within ``atol``.
+
+        ``np.allclose(rtol=0)``'s test (equal infinities are close, NaN is not), written as
+        three ufuncs over the concatenated features: lookahead asks this after every
+        sampled step (did the action change anything?), and one ``np.allclose`` per object
+        was 12% of a Two Rooms run's exploration (a state of 5 objects: 348 us, against 18
+        us for this, in session 14).
+        """
         if list(self._data) != list(other._data):
             return False
-        return all(np.allclose(v, other._data[o], atol=atol, rtol=0) for o, v in self._data.items())
+        mine = np.concatenate(list(self._data.values()))
+        theirs = np.concatenate(list(other._data.values()))
+        return bool(((mine == theirs) | (np.abs(mine - theirs) <= atol)).all())
 
     def to_json(self) -> dict[str, list[float]]:
         return {o.name: [float(x) for x in v] for o, v in self._data.items()}

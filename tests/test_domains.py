@@ -291,3 +291,21 @@ def test_plans_render_as_png_and_gif(domains: dict[str, Domain], name: str, tmp_
     with Image.open(tmp_path / "plan.gif") as gif:
         assert getattr(gif, "n_frames", 1) == len(frames)
     assert Image.open(tmp_path / "init.png").size == frames[0].shape[1::-1]
+
+
+def test_state_allclose_is_numpys_allclose_per_object(two_rooms: TwoRooms) -> None:
+    """``State.allclose`` compares the concatenated features in one go; it must say what
+    ``np.allclose(rtol=0)`` says object by object, infinities and NaN included."""
+    state = two_rooms.sample_tasks("test", 1, seed=0)[0].init
+    rng = np.random.default_rng(0)
+    first = state.objects[0]
+    for change in (0.0, 1e-10, 1e-9, 2e-9, 1e-3, np.inf, -np.inf, np.nan):
+        for same_inf in (False, True):
+            a, b = state.copy(), state.copy()
+            obj = state.objects[int(rng.integers(len(state.objects)))]
+            b._data[obj] = b[obj] + change
+            if same_inf:
+                a._data[first] = a[first] + np.inf
+                b._data[first] = b[first] + np.inf
+            want = all(np.allclose(a[o], b[o], atol=1e-9, rtol=0) for o in state.objects)
+            assert a.allclose(b) == want, (change, same_inf)
