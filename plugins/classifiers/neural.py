@@ -585,13 +585,12 @@ def _held_rows(
     held = w > 0
     if bool(held.all()):
         return X, y, w
-    counts = held.sum(dim=1)
-    # stable sort puts each member's held rows first, in their order
-    order = torch.argsort((~held).to(torch.int8), dim=1, stable=True)[:, : int(counts.max())]
-    pad = torch.arange(order.shape[1])[None, :] >= counts[:, None]
+    # stable sort puts each member's held rows first, in their order; the padding is
+    # rows out of the bag, whose weight is already 0
+    longest = int(held.sum(dim=1).max())
+    order = torch.argsort((~held).to(torch.int8), dim=1, stable=True)[:, :longest]
     rows = X.gather(1, order[..., None].expand(-1, -1, X.shape[-1]))
-    weights = w.gather(1, order).masked_fill(pad, 0.0)
-    return rows, y.gather(1, order), weights
+    return rows, y.gather(1, order), w.gather(1, order)
 
 
 def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
