@@ -11,6 +11,10 @@ exit handlers.
 
 Where ``os.fork`` does not exist, or the caller asks for it, the work runs in this
 process at once; the result is the same either way.
+
+:func:`share` uses the same children the other way round: to split one piece of work
+whose parts are independent (the batches of members of one ensemble fit) over both
+cores, waiting for all of it.
 """
 
 from __future__ import annotations
@@ -20,10 +24,12 @@ import json
 import logging
 import os
 import signal
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from apl.lifeline import die_with_parent
+
+log = logging.getLogger(__name__)
 
 
 class BackgroundError(RuntimeError):
@@ -87,3 +93,34 @@ class Background:
             raise BackgroundError(message["error"])
         self._result = message["result"]
         return self._result
+
+
+def share(jobs: Sequence[Callable[[], Any]], n_jobs: int) -> list[Any]:
+    """Each job's JSON-able result, in order, the jobs dealt out in turn to ``n_jobs``
+    processes: this one and up to ``n_jobs - 1`` forked children, run at the same time.
+
+    A child that fails (killed, out of memory, an exception) has its jobs computed here
+    afterwards, with a warning, so the results never depend on ``n_jobs`` or on whether
+    a fork worked, provided each job's result survives JSON unchanged (lists, not
+    tuples; floats and ints round-trip exactly).
+    """
+    workers = max(1, min(n_jobs, len(jobs)))
+    shares = [range(w, len(jobs), workers) for w in range(workers)]
+    children = [Background(_run_share(jobs, part)) for part in shares[1:]]
+    results: list[Any] = [None] * len(jobs)
+    for i in shares[0]:
+        results[i] = jobs[i]()
+    for part, child in zip(shares[1:], children, strict=True):
+        try:
+            values = child.result()
+        except BackgroundError as err:
+            log.warning("a forked worker failed (%s); computing its share here", err)
+            values = [jobs[i]() for i in part]
+        for i, value in zip(part, values, strict=True):
+            results[i] = value
+    return results
+
+
+def _run_share(jobs: Sequence[Callable[[], Any]], part: range) -> Callable[[], list[Any]]:
+    """What one worker of :func:`share` computes: its jobs' results, in order."""
+    return lambda: [jobs[i]() for i in part]

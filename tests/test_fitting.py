@@ -205,3 +205,19 @@ def test_lbfgs_stops_at_a_kink_instead_of_running_to_its_cap() -> None:
     np.testing.assert_allclose(result.x, targets, atol=1e-9)
     assert (result.iterations < 100).all()
     assert len(calls) < 400
+
+
+def test_a_large_fit_is_shared_by_two_processes_with_the_same_result(
+    domain: PickPlace1D,
+) -> None:
+    """Past ``split_rows`` the members train in two batches; forking one batch to a child
+    process (``n_jobs=2``) gives exactly the weights of training both here (``n_jobs=1``),
+    so a run's results never depend on how many cores it had."""
+    X, y = _covers_atoms(domain, 40, "demo")
+    ensemble = MLPEnsemble(random_state=SEED, split_rows=50)
+    assert len(ensemble._batches(10, 51)) == 2 and len(ensemble._batches(10, 50)) == 1
+    here = MLPEnsemble(random_state=SEED, split_rows=50, n_jobs=1).fit(X, y)
+    shared = MLPEnsemble(random_state=SEED, split_rows=50, n_jobs=2).fit(X, y)
+    for a, b in zip(here.weights_, shared.weights_, strict=True):
+        assert np.array_equal(a, b)
+    assert here.n_iter_ == shared.n_iter_

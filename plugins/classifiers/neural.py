@@ -51,7 +51,12 @@ depends on the data: about 10,000 rows x members per batch (``batch_rows``), so 
 for PickPlace1D's few hundred examples. Past that the activations outgrow the CPU cache and
 one big batch is slower than a loop; measured (CPU ms per step of all ten members, best of
 3): 500 rows: loop 5.6, batches of 10: 1.6; 2,000 rows: loop 10.1, of 5: 5.4, of 10: 7.6;
-5,000 rows: loop 18.8, of 2: 13.3, of 10: 24.3. See bench/classifiers.py.
+5,000 rows: loop 18.8, of 2: 13.3, of 10: 24.3. See bench/classifiers.py. A fit whose
+members hold more than ``split_rows`` (200) rows each is cut into at least two batches,
+which ``n_jobs`` processes train at once (:func:`apl.background.share`): late in a
+PickPlace1D run every ``Covers`` fit runs to the iteration cap, and this is what the
+second core can take of it (docs/performance.md, session 15). Smaller fits stay one batch,
+since a fork costs more than half of them.
 
 Training is full batch.
 The sigmoid is folded into the loss (``binary_cross_entropy_with_logits``), which is the
@@ -63,7 +68,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from numbers import Integral, Real
 from typing import Any
@@ -72,6 +77,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
+from apl.background import share
 from apl.learning.classifier import FloatArray
 from apl.learning.features import column_scaling
 from apl.learning.lbfgs import minimize
@@ -103,6 +109,8 @@ _OPTION_TYPES: dict[str, tuple[type, str]] = {
             "batch_rows",
             "patience",
             "max_iter",
+            "split_rows",
+            "n_jobs",
         ),
         _INT,
     ),
@@ -159,7 +167,11 @@ class MLPEnsemble(BinaryClassifier):
       failure of N(0, 1) weights).
     * ``batch_rows``: members are trained in batches of about ``batch_rows`` / n members
       (n training rows), which keeps a batch's activations near the CPU cache's size.
-      It changes the speed only, not the result.
+      Like every change of batching, it changes the result by rounding (see above).
+    * ``split_rows`` / ``n_jobs``: a fit whose members hold more than ``split_rows``
+      rows each is trained in at least two batches, shared by ``n_jobs`` processes
+      (this one and forked children). ``n_jobs`` changes the speed only, never the
+      result: each batch is computed the same way wherever it runs.
     * ``warm_start`` / ``warm_iter`` (scikit-learn's ``warm_start``): fitting an already
       fitted ensemble again continues from its weights (re-expressed for the new data's
       input range) for at most ``warm_iter`` steps, instead of training from scratch;
@@ -182,6 +194,8 @@ class MLPEnsemble(BinaryClassifier):
         max_tries: int = 5,
         fail_loss: float = 0.5,
         batch_rows: int = 10_000,
+        split_rows: int = 200,
+        n_jobs: int = 2,
         warm_start: bool = False,
         warm_iter: int = 1000,
         solver: str = "lbfgs",
@@ -201,6 +215,8 @@ class MLPEnsemble(BinaryClassifier):
         self.max_tries = max_tries
         self.fail_loss = fail_loss
         self.batch_rows = batch_rows
+        self.split_rows = split_rows
+        self.n_jobs = n_jobs
         self.warm_start = warm_start
         self.warm_iter = warm_iter
         self.solver = solver
@@ -234,8 +250,8 @@ class MLPEnsemble(BinaryClassifier):
         widths = self.hidden if isinstance(self.hidden, list | tuple) else ()
         if not widths or not all(isinstance(h, int) and h >= 1 for h in widths):
             raise ValueError(f"hidden must list layer widths >= 1, got {self.hidden!r}")
-        if self.history < 1 or self.batch_rows < 1:
-            raise ValueError("history and batch_rows must be at least 1")
+        if min(self.history, self.batch_rows, self.n_jobs) < 1 or self.split_rows < 0:
+            raise ValueError("history, batch_rows and n_jobs must be at least 1, split_rows >= 0")
         if not 0 < self.tol < math.inf:
             raise ValueError(f"tol must be > 0, got {self.tol}")
         for name in ("learning_rate", "min_scale"):  # a zero learning rate: no learning
@@ -334,18 +350,33 @@ class MLPEnsemble(BinaryClassifier):
         """Train fresh weights for members ``todo``, batch by batch; their losses and failures."""
         seeds = [self.random_state + i + attempt * self.n_members for i in todo]
         Xs, ys, ws = _held_rows(*rows.members(seeds))
-        size = max(1, self.batch_rows // Xs.shape[1])
-        params: list[Params] = []
-        steps = 0
-        for start in range(0, len(todo), size):
-            part = slice(start, start + size)
-            init = self._init(seeds[part])
-            batch, n_steps = self._train(init, Xs[part], ys[part], ws[part], self._max_iter())
-            params.append(batch)
-            steps = max(steps, n_steps)
-        self.n_iter_ += steps
-        stacked = [torch.cat(group) for group in zip(*params, strict=True)]
+
+        def batch(part: slice) -> Callable[[], list[Any]]:
+            def train() -> list[Any]:
+                init = self._init(seeds[part])
+                params, steps = self._train(init, Xs[part], ys[part], ws[part], self._max_iter())
+                return [[p.tolist() for p in params], steps]  # JSON-able: see share()
+
+            return train
+
+        trained = share(
+            [batch(part) for part in self._batches(len(todo), Xs.shape[1])], self.n_jobs
+        )
+        self.n_iter_ += max(steps for _, steps in trained)
+        stacked = [
+            torch.cat([torch.tensor(params[i], dtype=torch.float32) for params, _ in trained])
+            for i in range(len(trained[0][0]))
+        ]
         return stacked, *self._assess(stacked, Xs, ys, ws)
+
+    def _batches(self, k: int, rows: int) -> list[slice]:
+        """The batches of the k members to train, each holding ``rows`` rows: about
+        ``batch_rows`` rows x members per batch, and at least two batches once ``rows``
+        exceeds ``split_rows``, so that ``n_jobs`` processes can share a large fit."""
+        size = max(1, self.batch_rows // rows)
+        if rows > self.split_rows:
+            size = min(size, math.ceil(k / 2))
+        return [slice(start, start + size) for start in range(0, k, size)]
 
     def _distinct(self, X: FloatArray, y: NDArray[np.int_]) -> _Rows:
         """The training set as its distinct labelled rows, scaled, with each row's place."""
