@@ -36,6 +36,8 @@ APPROACHES: dict[str, tuple[str, str]] = {
 }
 #: the paper's seven approaches, in its order (no-explore is apl's learn-from-demos run)
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
+#: the paper's classifier, the ensemble; any other is a departure (LearnConfig.departures)
+DEFAULT_CLASSIFIER = "ensemble"
 #: Adam steps per sampler fit (the authors' 1,000; apl/learning/sampler_learning.py says why)
 SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
@@ -86,7 +88,7 @@ class LearnConfig:
     approach: str = "main"
     explorer: str | None = None
     query_policy: str | None = None
-    classifier: str = "ensemble"
+    classifier: str = DEFAULT_CLASSIFIER
     classifier_options: Mapping[str, Any] = field(default_factory=dict)
     planner: str = "portfolio"
     #: the planner plugin's options, e.g. ``{command = "TOOL {domain} {problem} {plan}",
@@ -178,6 +180,26 @@ class LearnConfig:
     def query_policy_departs(self) -> bool:
         """Whether the query policy is not the approach's own (``--query-policy bald``)."""
         return self.query_policy_name != APPROACHES[self.approach][1]
+
+    def departures(self) -> list[tuple[str, str]]:
+        """How this run departs from the paper's setup for its approach, as (setting,
+        value) pairs in a fixed order: an explorer or query policy other than the
+        approach's (apl's own, beyond the paper), then the three settings the paper varies
+        (classifier, label noise, transition noise). Results cells
+        (:func:`apl.results.cell_name`) and report lines
+        (:func:`apl.report.runs.condition`) are named from these."""
+        found = []
+        if self.explorer_departs:
+            found.append(("explorer", self.explorer_name))
+        if self.query_policy_departs:
+            found.append(("query policy", self.query_policy_name))
+        if self.classifier != DEFAULT_CLASSIFIER:
+            found.append(("classifier", self.classifier))
+        if self.label_noise > 0:
+            found.append(("label noise", f"{self.label_noise:g}"))
+        if self.transition_noise > 0:
+            found.append(("transition noise", f"{self.transition_noise:g}"))
+        return found
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)

@@ -41,7 +41,6 @@ from apl.io import atomic_write_json
 from apl.loop import config_changes, read_config
 from apl.rundir import RunDir
 
-DEFAULTS = LearnConfig()
 #: the files of a finished run that a results cell keeps (snapshots and summary aside)
 _LAYOUT = RunDir(Path())
 KEPT = tuple(str(p) for p in (_LAYOUT.config, _LAYOUT.metrics, _LAYOUT.learned_domain))
@@ -56,26 +55,26 @@ class ResultsError(ValueError):
 def cell_name(config: LearnConfig) -> str:
     """The cell folder of a run: its approach, then each departure from the paper's setup.
 
-    The departures are an explorer or query policy other than the approach's (apl's own,
-    beyond the paper) and the three settings the paper varies (classifier, label noise,
-    transition noise), as in :func:`apl.report.runs.condition`: ``main``, ``main-mlp``,
+    The departures are :meth:`LearnConfig.departures`, as in
+    :func:`apl.report.runs.condition`: ``main``, ``main-mlp``,
     ``main-label-noise-0.05``, ``main-explore-hybrid``,
     ``main-query-bald-label-noise-0.1``. Runs differing in anything else (budget, tasks)
     share a cell name, and the results folder holds one of them per seed (see
     :func:`check_same`).
     """
     parts = [config.approach]
-    if config.explorer_departs:
-        parts.append(f"explore-{_safe(config.explorer_name)}")
-    if config.query_policy_departs:
-        parts.append(f"query-{_safe(config.query_policy_name)}")
-    if config.classifier != DEFAULTS.classifier:
-        parts.append(_safe(config.classifier))
-    if config.label_noise > 0:
-        parts.append(f"label-noise-{config.label_noise:g}")
-    if config.transition_noise > 0:
-        parts.append(f"transition-noise-{config.transition_noise:g}")
+    for setting, value in config.departures():
+        if setting in ("explorer", "query policy"):
+            parts.append(f"{_CELL_PREFIX[setting]}-{_safe(value)}")
+        elif setting == "classifier":
+            parts.append(_safe(value))
+        else:
+            parts.append(f"{setting.replace(' ', '-')}-{value}")
     return "-".join(parts)
+
+
+#: how a cell name marks a plugin other than the approach's
+_CELL_PREFIX = {"explorer": "explore", "query policy": "query"}
 
 
 def _safe(name: str) -> str:

@@ -23,7 +23,6 @@ from apl.config import APPROACHES, LearnConfig
 from apl.loop import read_config
 from apl.rundir import RunDir
 
-DEFAULTS = LearnConfig()
 _PREDICATE_LINE = re.compile(r"^\s*\(([A-Za-z][A-Za-z0-9_]*)[\s)]")
 
 
@@ -69,18 +68,19 @@ class RunData:
 
 def condition(config: LearnConfig) -> str:
     """The line a run is drawn on: its approach and how it departs from the paper's setup."""
-    notes = []
-    if config.explorer_departs:
-        notes.append(f"{config.explorer_name} explorer")
-    if config.query_policy_departs:
-        notes.append(f"{config.query_policy_name} queries")
-    if config.classifier != DEFAULTS.classifier:
-        notes.append(config.classifier)
-    if config.label_noise > 0:
-        notes.append(f"label noise {config.label_noise:g}")
-    if config.transition_noise > 0:
-        notes.append(f"transition noise {config.transition_noise:g}")
+    notes = [
+        f"{value} {_CONDITION_SUFFIX[setting]}"
+        if setting in _CONDITION_SUFFIX
+        else value
+        if setting == "classifier"
+        else f"{setting} {value}"
+        for setting, value in config.departures()
+    ]
     return f"{config.approach} ({', '.join(notes)})" if notes else config.approach
+
+
+#: how a report line names a plugin other than the approach's
+_CONDITION_SUFFIX = {"explorer": "explorer", "query policy": "queries"}
 
 
 def condition_order(name: str) -> tuple[int, str]:

@@ -37,7 +37,7 @@ import numpy as np
 
 from apl.report import claims, covers, plots, tables
 from apl.report.curves import Curve, curve, step_values, t_interval, write_csv
-from apl.report.runs import DEFAULTS, RunData, condition_order, load_runs
+from apl.report.runs import RunData, condition_order, load_runs
 from apl.results import eval_seconds
 
 #: the paper's order of domains; others follow alphabetically
@@ -171,15 +171,16 @@ def _main_with(
 ) -> bool:
     """A ``main`` run that departs from the paper's setup in exactly the named settings
     (``queries=None``: with or without its own query policy)."""
-    c = r.config
-    return (
-        c.approach == "main"
-        and (c.classifier != DEFAULTS.classifier) == classifier
-        and (c.label_noise > 0) == labels
-        and (c.transition_noise > 0) == transitions
-        and c.explorer_departs == explorer
-        and (queries is None or c.query_policy_departs == queries)
-    )
+    named = {
+        "classifier": classifier,
+        "label noise": labels,
+        "transition noise": transitions,
+        "explorer": explorer,
+        "query policy": queries,
+    }
+    departed = {setting for setting, _ in r.config.departures() if named[setting] is not None}
+    wanted = {setting for setting, on in named.items() if on}
+    return r.config.approach == "main" and departed == wanted
 
 
 @dataclass(frozen=True)
