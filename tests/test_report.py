@@ -242,3 +242,55 @@ def test_snapshots_follow_the_schedule_and_hold_the_grid(tmp_path: Path) -> None
         assert snap["expert"].any() and not snap["expert"].all()
         assert snap["mean"].shape == snap["entropy"].shape == snap["expert"].shape
         assert snap["entropy"].min() >= 0.0 and snap["entropy"].max() <= math.log(2) + 1e-6
+
+
+def _final_run(
+    domain: str, solved: float, cost: float, seed: int, approach: str = "main", **config: Any
+) -> Any:
+    """A RunData evaluated at 0, 50 and 100 transitions, at solved / cost from 50 on."""
+    from apl.report.runs import RunData
+
+    metrics = tuple(
+        {"episode": e, "transitions": t, "solved": s, "query_cost": q, "tasks": 50}
+        for e, t, s, q in ((0, 0, 0.0, 0.0), (15, 50, solved, cost), (30, 100, solved, cost))
+    )
+    cfg = LearnConfig(domain=domain, approach=approach, seed=seed, **config)
+    return RunData(Path(f"{domain}-{seed}"), cfg, metrics)
+
+
+def test_the_beyond_paper_claims_follow_their_rules() -> None:
+    """The hybrid must be lower than neither lookahead nor GLIB; BALD must cost less for as
+    many tasks solved, or solve more for no more queries; each judged per domain or noise
+    level, Welch's test on the seeds."""
+    from apl.report.claims import beyond_paper
+
+    runs = []
+    for seed, jitter in enumerate((-1.0, 0.0, 1.0)):
+        for domain, by_hybrid, by_lookahead, by_glib in (
+            ("two_rooms", 45, 45, 30),
+            ("blocks", 20, 45, 45),
+        ):
+            runs += [
+                _final_run(domain, by_hybrid + jitter, 900, seed, explorer="hybrid"),
+                _final_run(domain, by_lookahead + jitter, 900, seed),
+                _final_run(domain, by_glib + jitter, 900, seed, approach="glib"),
+            ]
+        for noise, bald_solved in ((0.1, 40), (0.2, 20)):  # bald cheaper at both, worse at 0.2
+            runs += [
+                _final_run("pickplace1d", 40 + jitter, 900 + 10 * jitter, seed, label_noise=noise),
+                _final_run(
+                    "pickplace1d", bald_solved + jitter, 600 + 10 * jitter, seed,
+                    label_noise=noise, query_policy="bald",
+                ),
+            ]  # fmt: skip
+    groups: dict[tuple[str, str], list[Any]] = {}
+    for r in runs:
+        groups.setdefault((r.domain, r.condition), []).append(r)
+    hybrid, bald = beyond_paper(groups)
+    assert hybrid.verdict == "holds in two_rooms only"
+    assert "hybrid 10.0 (3 seeds) vs glib 22.5 (3 seeds): lower" in hybrid.details[1]
+    assert bald.verdict == "holds in pickplace1d (label noise 0.1) only"
+    del groups[("pickplace1d", "main (bald queries, label noise 0.2)")]
+    assert beyond_paper(groups)[1].verdict == (
+        "not enough data: cells missing pickplace1d (label noise 0.2)/bald"
+    )

@@ -87,6 +87,29 @@ def area(run: RunData, metric: str, end: float) -> float:
     return float(np.nansum(values * np.diff(points)) / end)
 
 
+def at_end(
+    groups: Groups, d: str, a: str, b: str, metric: str
+) -> tuple[list[float], list[float], float]:
+    """Each seed's ``metric`` at the last transitions count every run of conditions a and
+    b in domain d reaches, for a and for b, and that count."""
+    end = min(end_of(groups[(d, a)]), end_of(groups[(d, b)]))
+    return (
+        [value_at(r, metric, end) for r in groups[(d, a)]],
+        [value_at(r, metric, end) for r in groups[(d, b)]],
+        end,
+    )
+
+
+def over_range(groups: Groups, d: str, a: str, b: str) -> tuple[list[float], list[float], float]:
+    """Each seed's tasks solved over [0, end] (:func:`area`), for a and for b, and end."""
+    end = min(end_of(groups[(d, a)]), end_of(groups[(d, b)]))
+    return (
+        [area(r, "solved", end) for r in groups[(d, a)]],
+        [area(r, "solved", end) for r in groups[(d, b)]],
+        end,
+    )
+
+
 def compare(a: Sequence[float], b: Sequence[float]) -> tuple[str | None, float]:
     """("higher" | "lower" | "no difference", p) for a against b; (None, nan) untested."""
     if len(a) < 2 or len(b) < 2:
@@ -150,20 +173,10 @@ def verdicts(groups: Groups) -> list[Verdict]:
         return int(runs(d, "main")[0].final["tasks"])
 
     def final_solved(d: str, a: str, b: str) -> tuple[list[float], list[float], float]:
-        end = min(end_of(runs(d, a)), end_of(runs(d, b)))
-        return (
-            [value_at(r, "solved", end) for r in runs(d, a)],
-            [value_at(r, "solved", end) for r in runs(d, b)],
-            end,
-        )
+        return at_end(groups, d, a, b, "solved")
 
     def area_solved(d: str, a: str, b: str) -> tuple[list[float], list[float], float]:
-        end = min(end_of(runs(d, a)), end_of(runs(d, b)))
-        return (
-            [area(r, "solved", end) for r in runs(d, a)],
-            [area(r, "solved", end) for r in runs(d, b)],
-            end,
-        )
+        return over_range(groups, d, a, b)
 
     def beats(other: str, want: str = "higher") -> Callable[[str], Outcome]:
         def rule(d: str) -> Outcome:
@@ -258,6 +271,69 @@ def verdicts(groups: Groups) -> list[Verdict]:
     ]  # fmt: skip
 
 
+#: the report's names of apl's beyond-the-paper conditions (apl.report.runs.condition)
+HYBRID = "main (hybrid explorer)"
+NOISE_LEVELS = (0.1, 0.2)
+
+
+def beyond_paper(groups: Groups) -> list[Verdict]:
+    """apl's answers to the two open problems the paper names (issue 19), judged by the
+    same rules: the hybrid explorer against lookahead (``main``) and GLIB in the two
+    domains where GLIB is competitive, and BALD queries against entropy under label
+    noise in PickPlace1D."""
+
+    def hybrid(d: str) -> Outcome:
+        parts, tested = [], []
+        for other in ("main", "glib"):
+            a, b, end = over_range(groups, d, HYBRID, other)
+            result, p = compare(a, b)
+            tested.append(result)
+            parts.append(f"hybrid {_mean(a)} vs {other} {_mean(b)}: {result or 'untested'}{_p(p)}")
+        text = f"tasks solved over 0-{end:g} transitions, " + "; ".join(parts)
+        holds = None if None in tested else all(r != "lower" for r in tested)
+        return Outcome(holds, text)
+
+    # each noise level is a case of its own, its two policies the conditions compared
+    cases: dict[tuple[str, str], Sequence[RunData]] = {}
+    for noise in NOISE_LEVELS:
+        case = f"pickplace1d (label noise {noise:g})"
+        for policy, name in (
+            ("entropy", f"main (label noise {noise:g})"),
+            ("bald", f"main (bald queries, label noise {noise:g})"),
+        ):
+            if ("pickplace1d", name) in groups:
+                cases[(case, policy)] = groups[("pickplace1d", name)]
+
+    def bald(case: str) -> Outcome:
+        solved_b, solved_e, end = at_end(cases, case, "bald", "entropy", "solved")
+        cost_b, cost_e, _ = at_end(cases, case, "bald", "entropy", "query_cost")
+        solved, p_solved = compare(solved_b, solved_e)
+        cost, p_cost = compare(cost_b, cost_e)
+        text = (
+            f"at {end:g} transitions, solved: bald {_mean(solved_b)} vs entropy "
+            f"{_mean(solved_e)}: {solved or 'untested'}{_p(p_solved)}; query cost: bald "
+            f"{_mean(cost_b)} vs entropy {_mean(cost_e)}: {cost or 'untested'}{_p(p_cost)}"
+        )
+        if solved is None or cost is None:
+            return Outcome(None, text)
+        fewer = cost == "lower" and solved != "lower"
+        more = solved == "higher" and cost != "higher"
+        return Outcome(fewer or more, text)
+
+    return [
+        _judge(
+            "The hybrid explorer is at least as good as the better of lookahead and GLIB",
+            groups, ("two_rooms", "blocks"), (HYBRID, "main", "glib"), hybrid,
+        ),
+        _judge(
+            "Under label noise, BALD asks fewer queries for the same tasks solved, "
+            "or solves more for the same queries",
+            cases, [f"pickplace1d (label noise {n:g})" for n in NOISE_LEVELS],
+            ("entropy", "bald"), bald,
+        ),
+    ]  # fmt: skip
+
+
 RULES = f"""How verdicts are computed (apl/report/claims.py): *tasks solved at the end* is
 each seed's tasks solved at the last transitions count every run of the compared
 conditions reaches; *tasks solved over 0-N transitions* is each seed's mean of its
@@ -265,4 +341,7 @@ learning curve over that range (the area under it per transition). *Higher* and 
 are Welch's t-test on the per-seed values, p < {ALPHA}; a claim needs at least 2 seeds per
 cell to be tested. "Far lower query cost" is at most {100 * FAR_LOWER:.0f}% of Ask All's,
 "poor" at most {100 * POOR:.0f}% of the tasks, "nearly solved" at least {100 * NEARLY:.0f}%.
+Beyond the paper, "at least as good as the better" is neither comparison lower, and BALD's
+claim holds where its query cost is lower with solved not lower, or its solved higher
+with query cost not higher, both at the end.
 """

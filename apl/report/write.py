@@ -91,6 +91,8 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     md = [f"# Report on {_plural(len(runs), 'run')}\n", _runs_table(groups)]
     md.append("## The paper's claims\n")
     md += [v.markdown() for v in claims.verdicts(groups)]
+    md.append("## Beyond the paper: its two open problems\n")
+    md += [v.markdown() for v in claims.beyond_paper(groups)]
     md.append(claims.RULES)
     solved = f"tasks solved (of {min(tasks)})" if len(tasks) == 1 else "tasks solved"
     main_metrics = (("solved", solved), MAIN_METRICS[1])
