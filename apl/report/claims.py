@@ -87,27 +87,25 @@ def area(run: RunData, metric: str, end: float) -> float:
     return float(np.nansum(values * np.diff(points)) / end)
 
 
-def at_end(
-    groups: Groups, d: str, a: str, b: str, metric: str
+def paired(
+    groups: Groups, d: str, a: str, b: str, value: Callable[[RunData, float], float]
 ) -> tuple[list[float], list[float], float]:
-    """Each seed's ``metric`` at the last transitions count every run of conditions a and
-    b in domain d reaches, for a and for b, and that count."""
+    """``value(run, end)`` of each seed of conditions a and b in domain d, and ``end``: the
+    last transitions count every one of those runs reaches."""
     end = min(end_of(groups[(d, a)]), end_of(groups[(d, b)]))
-    return (
-        [value_at(r, metric, end) for r in groups[(d, a)]],
-        [value_at(r, metric, end) for r in groups[(d, b)]],
-        end,
-    )
+    return [value(r, end) for r in groups[(d, a)]], [value(r, end) for r in groups[(d, b)]], end
 
 
-def over_range(groups: Groups, d: str, a: str, b: str) -> tuple[list[float], list[float], float]:
-    """Each seed's tasks solved over [0, end] (:func:`area`), for a and for b, and end."""
-    end = min(end_of(groups[(d, a)]), end_of(groups[(d, b)]))
-    return (
-        [area(r, "solved", end) for r in groups[(d, a)]],
-        [area(r, "solved", end) for r in groups[(d, b)]],
-        end,
-    )
+def solved_at_end(run: RunData, end: float) -> float:
+    return value_at(run, "solved", end)
+
+
+def solved_over_range(run: RunData, end: float) -> float:
+    return area(run, "solved", end)
+
+
+def cost_at_end(run: RunData, end: float) -> float:
+    return value_at(run, "query_cost", end)
 
 
 def compare(a: Sequence[float], b: Sequence[float]) -> tuple[str | None, float]:
@@ -172,15 +170,9 @@ def verdicts(groups: Groups) -> list[Verdict]:
     def tasks(d: str) -> int:
         return int(runs(d, "main")[0].final["tasks"])
 
-    def final_solved(d: str, a: str, b: str) -> tuple[list[float], list[float], float]:
-        return at_end(groups, d, a, b, "solved")
-
-    def area_solved(d: str, a: str, b: str) -> tuple[list[float], list[float], float]:
-        return over_range(groups, d, a, b)
-
     def beats(other: str, want: str = "higher") -> Callable[[str], Outcome]:
         def rule(d: str) -> Outcome:
-            a, b, end = area_solved(d, "main", other)
+            a, b, end = paired(groups, d, "main", other, solved_over_range)
             result, p = compare(a, b)
             text = (
                 f"tasks solved over 0-{end:g} transitions, main {_mean(a)} vs {other} "
@@ -191,9 +183,9 @@ def verdicts(groups: Groups) -> list[Verdict]:
         return rule
 
     def as_many_cheaper(d: str) -> Outcome:
-        a, b, end = final_solved(d, "main", "ask-all")
+        a, b, end = paired(groups, d, "main", "ask-all", solved_at_end)
         result, p = compare(a, b)
-        qa, qb = ([value_at(r, "query_cost", end) for r in runs(d, c)] for c in ("main", "ask-all"))
+        qa, qb, _ = paired(groups, d, "main", "ask-all", cost_at_end)
         share = np.mean(qa) / np.mean(qb) if np.mean(qb) > 0 else float("nan")
         cheap = bool(share <= FAR_LOWER)
         text = (
@@ -226,7 +218,7 @@ def verdicts(groups: Groups) -> list[Verdict]:
         return beats("glib", "no difference" if d == "two_rooms" else "higher")(d)
 
     def ask_none(d: str) -> Outcome:
-        a, b, end = final_solved(d, "ask-none", "main")
+        a, b, end = paired(groups, d, "ask-none", "main", solved_at_end)
         share = np.mean(a) / tasks(d)
         text = (
             f"solved at {end:g} transitions, ask-none {_mean(a)} of {tasks(d)} "
@@ -285,7 +277,7 @@ def beyond_paper(groups: Groups) -> list[Verdict]:
     def hybrid(d: str) -> Outcome:
         parts, tested = [], []
         for other in ("main", "glib"):
-            a, b, end = over_range(groups, d, HYBRID, other)
+            a, b, end = paired(groups, d, HYBRID, other, solved_over_range)
             result, p = compare(a, b)
             tested.append(result)
             parts.append(f"hybrid {_mean(a)} vs {other} {_mean(b)}: {result or 'untested'}{_p(p)}")
@@ -305,8 +297,8 @@ def beyond_paper(groups: Groups) -> list[Verdict]:
                 cases[(case, policy)] = groups[("pickplace1d", name)]
 
     def bald(case: str) -> Outcome:
-        solved_b, solved_e, end = at_end(cases, case, "bald", "entropy", "solved")
-        cost_b, cost_e, _ = at_end(cases, case, "bald", "entropy", "query_cost")
+        solved_b, solved_e, end = paired(cases, case, "bald", "entropy", solved_at_end)
+        cost_b, cost_e, _ = paired(cases, case, "bald", "entropy", cost_at_end)
         solved, p_solved = compare(solved_b, solved_e)
         cost, p_cost = compare(cost_b, cost_e)
         text = (
