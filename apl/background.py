@@ -25,11 +25,18 @@ import logging
 import os
 import signal
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 from apl.lifeline import die_with_parent
 
 log = logging.getLogger(__name__)
+
+T = TypeVar("T")
+
+
+def _same(value: Any) -> Any:
+    """No encoding: the result is JSON-able as it is."""
+    return value
 
 
 class BackgroundError(RuntimeError):
@@ -95,24 +102,31 @@ class Background:
         return self._result
 
 
-def share(jobs: Sequence[Callable[[], Any]], n_jobs: int) -> list[Any]:
-    """Each job's JSON-able result, in order, the jobs dealt out in turn to ``n_jobs``
-    processes: this one and up to ``n_jobs - 1`` forked children, run at the same time.
+def share(
+    jobs: Sequence[Callable[[], T]],
+    n_jobs: int,
+    encode: Callable[[T], Any] = _same,
+    decode: Callable[[Any], T] = _same,
+) -> list[T]:
+    """Each job's result, in order, the jobs dealt out in turn to ``n_jobs`` processes:
+    this one and up to ``n_jobs - 1`` forked children, run at the same time.
 
-    A child that fails (killed, out of memory, an exception) has its jobs computed here
-    afterwards, with a warning, so the results never depend on ``n_jobs`` or on whether
-    a fork worked, provided each job's result survives JSON unchanged (lists, not
-    tuples; floats and ints round-trip exactly).
+    A child sends ``encode(result)``, which must be JSON-able, and the parent keeps
+    ``decode`` of it; the jobs run here keep their results as they are, since only a
+    child's result has to cross a pipe. A child that fails (killed, out of memory, an
+    exception) has its jobs computed here afterwards, with a warning. So the results never
+    depend on ``n_jobs`` or on whether a fork worked, provided ``decode(encode(r))``
+    equals ``r`` (lists, not tuples; floats and ints round-trip exactly).
     """
     workers = max(1, min(n_jobs, len(jobs)))
     shares = [range(w, len(jobs), workers) for w in range(workers)]
-    children = [Background(_run_share(jobs, part)) for part in shares[1:]]
+    children = [Background(_run_share(jobs, part, encode)) for part in shares[1:]]
     results: list[Any] = [None] * len(jobs)
     for i in shares[0]:
         results[i] = jobs[i]()
     for part, child in zip(shares[1:], children, strict=True):
         try:
-            values = child.result()
+            values = [decode(value) for value in child.result()]
         except BackgroundError as err:
             log.warning("a forked worker failed (%s); computing its share here", err)
             values = [jobs[i]() for i in part]
@@ -121,6 +135,8 @@ def share(jobs: Sequence[Callable[[], Any]], n_jobs: int) -> list[Any]:
     return results
 
 
-def _run_share(jobs: Sequence[Callable[[], Any]], part: range) -> Callable[[], list[Any]]:
-    """What one worker of :func:`share` computes: its jobs' results, in order."""
-    return lambda: [jobs[i]() for i in part]
+def _run_share(
+    jobs: Sequence[Callable[[], T]], part: range, encode: Callable[[T], Any]
+) -> Callable[[], list[Any]]:
+    """What one worker of :func:`share` computes: its jobs' encoded results, in order."""
+    return lambda: [encode(jobs[i]()) for i in part]

@@ -40,3 +40,12 @@ def test_an_error_in_this_process_is_raised() -> None:
 
     with pytest.raises(ValueError, match="bad job"):
         share([broken, lambda: 1], 2)
+
+
+def test_only_a_childs_result_is_encoded() -> None:
+    """A result computed here is returned as it is (no JSON round trip, so no cost); a
+    child's crosses the pipe encoded and is decoded on arrival."""
+    kept = (1, [2.5])
+    shared = share([lambda: kept, lambda: (3, [4.5])], 2, encode=list, decode=tuple)
+    assert shared[0] is kept
+    assert shared[1] == (3, [4.5])

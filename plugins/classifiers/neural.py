@@ -351,21 +351,22 @@ class MLPEnsemble(BinaryClassifier):
         seeds = [self.random_state + i + attempt * self.n_members for i in todo]
         Xs, ys, ws = _held_rows(*rows.members(seeds))
 
-        def batch(part: slice) -> Callable[[], list[Any]]:
-            def train() -> list[Any]:
+        def batch(part: slice) -> Callable[[], tuple[Params, int]]:
+            def train() -> tuple[Params, int]:
                 init = self._init(seeds[part])
-                params, steps = self._train(init, Xs[part], ys[part], ws[part], self._max_iter())
-                return [[p.tolist() for p in params], steps]  # JSON-able: see share()
+                return self._train(init, Xs[part], ys[part], ws[part], self._max_iter())
 
             return train
 
         trained = share(
-            [batch(part) for part in self._batches(len(todo), Xs.shape[1])], self.n_jobs
+            [batch(part) for part in self._batches(len(todo), Xs.shape[1])],
+            self.n_jobs,
+            _params_to_json,
+            _params_from_json,
         )
         self.n_iter_ += max(steps for _, steps in trained)
         stacked = [
-            torch.cat([torch.tensor(params[i], dtype=torch.float32) for params, _ in trained])
-            for i in range(len(trained[0][0]))
+            torch.cat(group) for group in zip(*(params for params, _ in trained), strict=True)
         ]
         return stacked, *self._assess(stacked, Xs, ys, ws)
 
@@ -622,6 +623,18 @@ def _held_rows(
     order = torch.argsort((~held).to(torch.int8), dim=1, stable=True)[:, :longest]
     rows = X.gather(1, order[..., None].expand(-1, -1, X.shape[-1]))
     return rows, y.gather(1, order), w.gather(1, order)
+
+
+def _params_to_json(trained: tuple[Params, int]) -> list[Any]:
+    """A batch's trained weights and steps as JSON, to leave a forked child (share())."""
+    params, steps = trained
+    return [[p.tolist() for p in params], steps]
+
+
+def _params_from_json(message: list[Any]) -> tuple[Params, int]:
+    """:func:`_params_to_json` undone: float32 survives the round trip exactly."""
+    params, steps = message
+    return [torch.tensor(p, dtype=torch.float32) for p in params], int(steps)
 
 
 def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
