@@ -84,16 +84,30 @@ def abstract_all(
     late in a run, where the per-call overhead was most of the cost."""
     atoms: list[list[GroundAtom]] = [[] for _ in states]
     for pred in predicates:
-        queries = [(state, groundings(pred, state.objects)) for state in states]
-        classify = interpretation[pred]
-        many = getattr(classify, "many", None)
-        if many is not None:
-            truths = many(queries)
-        else:
-            truths = [classify(s, c) if c else np.zeros(0, dtype=bool) for s, c in queries]
-        for out, (_, combos), truth in zip(atoms, queries, truths, strict=True):
-            out.extend(GroundAtom(pred, c) for c, t in zip(combos, truth, strict=True) if t)
+        for out, true in zip(atoms, true_atoms(states, pred, interpretation[pred]), strict=True):
+            out.extend(true)
     return [frozenset(a) for a in atoms]
+
+
+def true_atoms(
+    states: Sequence[State],
+    predicate: Predicate,
+    classify: AtomClassifier,
+    rows: Sequence[NDArray[np.float64]] | None = None,
+) -> list[list[GroundAtom]]:
+    """For each state, its groundings of ``predicate`` that ``classify`` says hold, in the
+    order of :func:`groundings` (so that sets built from them iterate alike); batched as
+    :func:`abstract_all` says, with ``rows`` passed on to ``many`` where given."""
+    queries = [(state, groundings(predicate, state.objects)) for state in states]
+    many = getattr(classify, "many", None)
+    if many is not None:
+        truths = many(queries) if rows is None else many(queries, rows)
+    else:
+        truths = [classify(s, c) if c else np.zeros(0, dtype=bool) for s, c in queries]
+    return [
+        [GroundAtom(predicate, c) for c, t in zip(combos, truth, strict=True) if t]
+        for (_, combos), truth in zip(queries, truths, strict=True)
+    ]
 
 
 def goal_holds(state: State, goal: Iterable[GroundAtom], interpretation: Interpretation) -> bool:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS, SAMPLER_WARM_ITERATIONS
 from apl.domain import Domain
-from apl.learning.cache import FitCache
+from apl.learning.cache import AbstractionCache, FitCache
 from apl.learning.classifier import ClassifierFactory, PredicateClassifier
 from apl.learning.dataset import AtomDataset, Transition, train_classifiers
 from apl.learning.models import Models
@@ -82,6 +82,9 @@ class Learner:
         # the samplers' memory also holds what warm starts continue from (checkpointed)
         self.classifier_cache: FitCache[PredicateClassifier] = FitCache()
         self.sampler_memory = SamplerMemory()
+        # each transition state's atoms under the models that did not change (not saved:
+        # a resumed run recomputes them, to the same sets)
+        self.abstractions = AbstractionCache()
 
     def retrain(self) -> Models:
         """Classifiers, then operators under them, then samplers. Classifiers are fitted as
@@ -97,7 +100,11 @@ class Learner:
             previous=self.models.interpretation if self.models is not None else None,
         )
         partitions = learn_operators(
-            self.transitions, self.world.predicates, interpretation, self.min_operator_data
+            self.transitions,
+            self.world.predicates,
+            interpretation,
+            self.min_operator_data,
+            self.abstractions,
         )
         operators = learn_samplers(
             partitions,

@@ -20,7 +20,7 @@ from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCKS, COVERS, HAND_EMPTY, HOLDING, ROBOT_OBJ, TARGETS
 from apl.evaluation import evaluate
 from apl.learner import demonstrations
-from apl.learning.cache import FitCache
+from apl.learning.cache import AbstractionCache, FitCache
 from apl.learning.classifier import PredicateClassifier, classifier_factory
 from apl.learning.dataset import AtomDataset, Transition, train_classifiers
 from apl.learning.features import features
@@ -141,6 +141,48 @@ def test_abstracting_many_states_at_once_equals_one_by_one(
         batched = abstract_all(states, domain.predicates, interp)
         assert batched == [abstract(s, domain.predicates, interp) for s in states]
     assert any(COVERS in {a.predicate for a in atoms} for atoms in batched)
+
+
+class _Counting:
+    """A fitted classifier that counts the rows it is asked about."""
+
+    def __init__(self, inner: PredicateClassifier) -> None:
+        self.inner = inner
+        self.rows = 0
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        self.rows += len(X)
+        return np.asarray(self.inner.predict_proba(X))
+
+
+def test_abstractions_kept_across_retrainings_are_the_same_and_cost_only_new_states(
+    domain: PickPlace1D, demos: list[Transition], ensemble: LearnedInterpretation
+) -> None:
+    """The learner's AbstractionCache answers exactly what abstract_all does (the same sets,
+    iterating in the same order, so operator learning cannot tell), while an unchanged
+    model is asked only about states it has not seen, and a new model about every state."""
+    states = [s for t in demos for s in (t.state, t.next_state)]
+    half = len(states) // 2
+    counting = {p: _Counting(ensemble[p].classifier) for p in domain.predicates}
+    interp = LearnedInterpretation(counting)  # type: ignore[arg-type]
+    cache = AbstractionCache()
+    for part in (states[:half], states):
+        kept = cache.abstract_all(part, domain.predicates, interp)
+        plain = abstract_all(part, domain.predicates, ensemble)
+        assert kept == plain and [list(a) for a in kept] == [list(a) for a in plain]
+    distinct = list({id(s): s for s in states}.values())  # a next state starts the next step
+    per_state = [len(groundings(COVERS, s.objects)) for s in distinct]
+    assert counting[COVERS].rows == sum(per_state)  # the first half's rows were asked once
+    renewed = LearnedInterpretation({**counting, COVERS: _Counting(ensemble[COVERS].classifier)})  # type: ignore[dict-item]
+    assert cache.abstract_all(states, domain.predicates, renewed) == abstract_all(
+        states, domain.predicates, ensemble
+    )
+    assert renewed[COVERS].classifier.rows == sum(per_state)  # type: ignore[attr-defined]
+    assert counting[HOLDING].rows == sum(len(groundings(HOLDING, s.objects)) for s in distinct)
+    with_cache = learn_operators(demos, domain.predicates, interp, abstractions=cache)
+    assert [p.operator for p in with_cache] == [
+        p.operator for p in learn_operators(demos, domain.predicates, ensemble)
+    ]
 
 
 def test_ensemble_agrees_with_expert_on_random_states(

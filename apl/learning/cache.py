@@ -11,12 +11,17 @@ per predicate and operator.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Generic, TypeVar
 
 import numpy as np
 
+from apl.abstraction import Interpretation, groundings, true_atoms
+from apl.learning.classifier import FloatArray
+from apl.structs import GroundAtom, Predicate, State
+
 M = TypeVar("M")
+V = TypeVar("V")
 
 Part = str | int | np.ndarray
 
@@ -61,3 +66,83 @@ class FitCache(Generic[M]):
     def rotate(self) -> None:
         """Keep only the models used since the last rotation."""
         self._kept, self._used = self._used, {}
+
+
+class AbstractionCache:
+    """Each state's true atoms per predicate, kept across retrainings while the predicate's
+    model is the same object, and the learned classifiers' input rows of each state.
+
+    Operator learning abstracts both states of every transition at each retraining: at
+    1,000 PickPlace1D transitions that was 0.3 s of a 0.47-s retraining whose models were
+    all reused, and it grows with the data. Yet between two retrainings only the
+    predicates whose training data changed get a new model (:class:`FitCache` hands the
+    same object back otherwise), and only the last episode's states are new; the rest is
+    known. A new model still classifies every state, but from input rows kept since each
+    state was first seen (a learned classifier's ``rows``, which depend on the state
+    alone). A model is recognised by identity (``classify.classifier`` for a learned
+    predicate, else the classifier itself); the cache holds a reference to it and to each
+    state, so no id can be reused by another object while it is kept.
+    """
+
+    def __init__(self) -> None:
+        self._atoms: dict[Predicate, tuple[object, _ByState[list[GroundAtom]]]] = {}
+        self._rows: dict[Predicate, _ByState[FloatArray]] = {}
+
+    def abstract_all(
+        self,
+        states: Sequence[State],
+        predicates: Iterable[Predicate],
+        interpretation: Interpretation,
+    ) -> list[frozenset[GroundAtom]]:
+        """:func:`apl.abstraction.abstract_all`, the same sets built in the same order,
+        classifying only the states this predicate's current model has not seen."""
+        atoms: list[list[GroundAtom]] = [[] for _ in states]
+        for pred in predicates:
+            classify = interpretation[pred]
+            model = getattr(classify, "classifier", classify)
+            owner, known = self._atoms.get(pred, (None, {}))
+            if owner is not model:
+                known = {}
+            missing = list({id(s): s for s in states if _get(known, s) is None}.values())
+            rows = self._rows_of(missing, pred, classify)
+            for state, true in zip(missing, true_atoms(missing, pred, classify, rows), strict=True):
+                known[id(state)] = (state, true)
+            kept = {id(s): known[id(s)] for s in states}  # states no longer asked about go
+            self._atoms[pred] = (model, kept)
+            if pred in self._rows:
+                rows = self._rows[pred]
+                self._rows[pred] = {i: rows[i] for i in kept if i in rows}
+            for out, state in zip(atoms, states, strict=True):
+                out.extend(kept[id(state)][1])
+        return [frozenset(a) for a in atoms]
+
+    def _rows_of(
+        self, states: Sequence[State], pred: Predicate, classify: object
+    ) -> list[FloatArray] | None:
+        """The input rows of ``states`` that have groundings, for a classifier with
+        ``rows(state, groundings)``; None for any other."""
+        rows_of = getattr(classify, "rows", None)
+        if rows_of is None:
+            return None
+        known = self._rows.setdefault(pred, {})
+        out = []
+        for state in states:
+            combos = groundings(pred, state.objects)
+            if not combos:
+                continue
+            rows = _get(known, state)
+            if rows is None:
+                rows = rows_of(state, combos)
+                known[id(state)] = (state, rows)
+            out.append(rows)
+        return out
+
+
+#: values by id of the state they belong to, the state kept beside (see AbstractionCache)
+_ByState = dict[int, tuple[State, V]]
+
+
+def _get(known: _ByState[V], state: State) -> V | None:
+    """The value kept for this very state, or None."""
+    entry = known.get(id(state))
+    return entry[1] if entry is not None and entry[0] is state else None

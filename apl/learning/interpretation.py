@@ -38,15 +38,20 @@ class LearnedAtomClassifier:
         """P(true) of each grounding, shape (n,)."""
         if not groundings:
             return np.zeros(0)
-        return np.asarray(self.classifier.predict_proba(self._features(state, groundings)))[:, 1]
+        return np.asarray(self.classifier.predict_proba(self.rows(state, groundings)))[:, 1]
 
     def many(
-        self, queries: Sequence[tuple[State, Sequence[tuple[Object, ...]]]]
+        self,
+        queries: Sequence[tuple[State, Sequence[tuple[Object, ...]]]],
+        rows: Sequence[FloatArray] | None = None,
     ) -> list[NDArray[np.bool_]]:
         """``self(state, groundings)`` for each (state, groundings) query, batched: rows of
         all queries go to ``predict_proba`` together, ``MANY_ROWS`` at a time (an ensemble's
-        hidden activations for a batch are members x rows x width floats)."""
-        rows = [features(s, g, self.predicate.types) for s, g in queries if g]
+        hidden activations for a batch are members x rows x width floats). ``rows``, each
+        query's :meth:`rows` (queries without groundings left out), when the caller keeps
+        them: they depend on the state only, not on the model."""
+        if rows is None:
+            rows = [self.rows(s, g) for s, g in queries if g]
         if not rows:
             return [np.zeros(0, dtype=bool) for _ in queries]
         X = np.concatenate(rows)
@@ -66,9 +71,10 @@ class LearnedAtomClassifier:
             return self.proba(state, groundings)[None, :]
         if not groundings:
             return np.zeros((1, 0))
-        return np.asarray(member_proba(self._features(state, groundings)))
+        return np.asarray(member_proba(self.rows(state, groundings)))
 
-    def _features(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
+    def rows(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:
+        """The classifier's input rows for ``groundings`` in ``state`` (:func:`features`)."""
         return features(state, groundings, self.predicate.types)
 
     def entropy(self, state: State, groundings: Sequence[tuple[Object, ...]]) -> FloatArray:

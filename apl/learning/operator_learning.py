@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
 from apl.abstraction import Interpretation, abstract_all
+from apl.learning.cache import AbstractionCache
 from apl.learning.dataset import Transition
 from apl.operators import Operator
 from apl.structs import Controller, GroundAtom, LiftedAtom, Object, Predicate, Type, Variable
@@ -62,6 +63,11 @@ class _Typed(Hashable, Protocol):
 
 
 S = TypeVar("S", bound=_Typed)
+
+#: a group's index, a transition's controller and arguments, its add and delete effects
+_UnifyKey = tuple[
+    int, tuple[Controller, tuple[Object, ...]], frozenset[GroundAtom], frozenset[GroundAtom]
+]
 D = TypeVar("D", bound=_Typed)
 
 
@@ -172,24 +178,35 @@ def learn_operators(
     predicates: Sequence[Predicate],
     interpretation: Interpretation,
     min_data: int = 10,
+    abstractions: AbstractionCache | None = None,
 ) -> list[Partition]:
     """Operators learned from ``transitions`` under ``interpretation``, with their data.
 
     The result is ordered by controller name, then by first appearance; the same data and
-    interpretation always give the same operators, names and order.
+    interpretation always give the same operators, names and order. ``abstractions``, kept
+    by the caller across retrainings, spares abstracting again the states whose
+    predicates' models did not change; the result is the same with or without it.
     """
     groups: list[_Group] = []
     # an episode's next state is its next transition's state: abstract each state once
     states = {id(s): s for t in transitions for s in (t.state, t.next_state)}
-    atoms = abstract_all(list(states.values()), predicates, interpretation)
+    abstract = abstract_all if abstractions is None else abstractions.abstract_all
+    atoms = abstract(list(states.values()), predicates, interpretation)
     abstracted = dict(zip(states, atoms, strict=True))
+    # whether a transition joins a group depends only on its controller, arguments and
+    # effects, and a run repeats few of those over many transitions
+    unified: dict[_UnifyKey, dict[Object, Variable] | None] = {}
     for t in transitions:
         before, after = abstracted[id(t.state)], abstracted[id(t.next_state)]
         add, delete = after - before, before - after
         if not add and not delete:
             continue
-        for group in groups:
-            sub = group.unify(t, add, delete)
+        signature = (t.action.controller, t.action.objects)
+        for i, group in enumerate(groups):
+            key = (i, signature, add, delete)
+            if key not in unified:
+                unified[key] = group.unify(t, add, delete)
+            sub = unified[key]
             if sub is not None:
                 group.members.append((t, before, sub))
                 break
