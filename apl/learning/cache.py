@@ -110,8 +110,8 @@ class AbstractionCache:
             kept = {id(s): known[id(s)] for s in states}  # states no longer asked about go
             self._atoms[pred] = (model, kept)
             if pred in self._rows:
-                rows = self._rows[pred]
-                self._rows[pred] = {i: rows[i] for i in kept if i in rows}
+                inputs = self._rows[pred]
+                self._rows[pred] = {i: inputs[i] for i in kept if i in inputs}
             for out, state in zip(atoms, states, strict=True):
                 out.extend(kept[id(state)][1])
         return [frozenset(a) for a in atoms]
