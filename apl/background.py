@@ -44,10 +44,9 @@ class BackgroundError(RuntimeError):
 
 
 class Background:
-    """``compute()``, run in a forked child (or here, with ``fork=False``), the child's
-    scheduling priority lowered by ``nice`` (see :func:`os.nice`)."""
+    """``compute()``, run in a forked child (or here, with ``fork=False``)."""
 
-    def __init__(self, compute: Callable[[], Any], fork: bool = True, nice: int = 0) -> None:
+    def __init__(self, compute: Callable[[], Any], fork: bool = True) -> None:
         self._result: Any = None
         self._pid = 0
         self._fd = -1
@@ -59,8 +58,6 @@ class Background:
         pid = os.fork()
         if pid == 0:  # the child: compute, send, leave without running the parent's cleanup
             die_with_parent(parent)
-            if nice:
-                os.nice(nice)
             os.close(read)
             logging.disable(logging.CRITICAL)  # the parent logs what the result says
             try:

@@ -62,10 +62,6 @@ from apl.structs import GroundAtom, State
 
 log = logging.getLogger(__name__)
 
-#: how much lower the background evaluation's priority is than the loop's (``os.nice``;
-#: 10 gives it about a tenth of a core that a process at the loop's priority also wants)
-EVALUATION_NICE = 10
-
 
 class RunError(ValueError):
     """A run directory that cannot be used as asked; the message says how to fix it."""
@@ -418,10 +414,6 @@ class Run:
         (:mod:`apl.background`) unless ``config.background_eval`` is off or the domain's
         simulator draws random numbers (transition noise): evaluating would then advance
         the generator that exploration goes on to use, and only this process's copy counts.
-        The child runs at a lower priority (``EVALUATION_NICE``): nothing waits for it
-        until the next evaluation starts, while the retraining beside it waits for its own
-        forked half of a large fit (:func:`apl.background.share`), which would otherwise
-        get half of the second core.
         """
         assert self._pending is None, "settle the evaluation in flight first"
         learner = self.parts.learner
@@ -453,8 +445,7 @@ class Run:
             return summary.to_json(with_outcomes=True) | {"eval_s": time.perf_counter() - start}
 
         fork = self.config.background_eval and domain.rng_state() is None
-        job = Background(compute, fork=fork, nice=EVALUATION_NICE)
-        self._pending = (job, header, self.progress.metrics_lines)
+        self._pending = (Background(compute, fork=fork), header, self.progress.metrics_lines)
         self.progress.metrics_lines += 1  # the line's place, counted by the next checkpoint
 
     def _elapsed(self) -> float:

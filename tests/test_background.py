@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from apl.background import Background, share
+from apl.background import share
 
 
 def test_shared_jobs_give_their_results_in_order_whatever_the_processes() -> None:
@@ -49,10 +49,3 @@ def test_only_a_childs_result_is_encoded() -> None:
     shared = share([lambda: kept, lambda: (3, [4.5])], 2, encode=list, decode=tuple)
     assert shared[0] is kept
     assert shared[1] == (3, [4.5])
-
-
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork: the work runs in this process")
-def test_a_child_can_run_at_a_lower_priority() -> None:
-    """The loop's evaluation child runs niced, so that a fit's forked half gets the core."""
-    assert Background(lambda: os.nice(0), nice=5).result() == min(19, os.nice(0) + 5)
-    assert Background(lambda: os.nice(0)).result() == os.nice(0)
