@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 
 import numpy as np
@@ -15,18 +14,13 @@ from apl.learning.dataset import Transition
 from apl.learning.lbfgs import minimize
 from apl.learning.operator_learning import learn_operators
 from apl.learning.sampler_learning import (
-    _LOG_VAR_MAX,
-    _LOG_VAR_MIN,
     GaussianSampler,
     SamplerMemory,
-    _nll,
-    _nll_grad,
     continue_sampler,
     fit_sampler,
     learn_samplers,
     signature,
 )
-from apl.learning.stacked import Adam, forward
 from apl.plugins.classifiers.neural import MLPEnsemble, _held_rows, _loss_and_grad
 
 SEED = 0
@@ -92,40 +86,6 @@ def test_the_hand_written_gradient_is_autograds() -> None:
     rows, grad = _loss_and_grad([p.detach() for p in leaves], X, y, w)
     torch.testing.assert_close(rows, ensemble._row_losses(leaves, X, y).detach())
     torch.testing.assert_close(grad, expected)
-
-
-def test_the_samplers_hand_written_gradient_is_autograds() -> None:
-    """Samplers' Adam steps use a hand-written gradient of the Gaussian NLL; it must equal
-    autograd's, where the log-variance is clamped too (its gradient is then zero)."""
-    gen = torch.Generator().manual_seed(1)
-    sizes = [3, 8, 5, 4]  # two controller parameters: a mean and a log-variance each
-    params = []
-    for fan_in, fan_out in itertools.pairwise(sizes):
-        params += [torch.randn(2, fan_in, fan_out, generator=gen, dtype=torch.float64) * 3,
-                   torch.randn(2, 1, fan_out, generator=gen, dtype=torch.float64)]  # fmt: skip
-    X = torch.rand(2, 30, 3, generator=gen, dtype=torch.float64)
-    Y = torch.rand(2, 30, 2, generator=gen, dtype=torch.float64)
-    log_var = forward(params, X)[1][..., 2:]
-    assert bool((log_var < _LOG_VAR_MIN).any() or (log_var > _LOG_VAR_MAX).any())
-    leaves = [p.clone().requires_grad_() for p in params]
-    _nll(leaves, X, Y).sum().backward()
-    expected = torch.cat([p.grad.reshape(2, -1) for p in leaves if p.grad is not None], dim=1)
-    torch.testing.assert_close(_nll_grad(params, X, Y), expected)
-
-
-def test_the_flat_adam_steps_as_torchs_adam() -> None:
-    """The samplers' Adam over one flat tensor follows ``torch.optim.Adam``'s updates."""
-    gen = torch.Generator().manual_seed(2)
-    x = torch.randn(3, 50, generator=gen, dtype=torch.float64)
-    ours, theirs = x.clone(), x.clone().requires_grad_()
-    adam, reference = Adam(ours, 1e-2), torch.optim.Adam([theirs], lr=1e-2)
-    for _ in range(20):
-        grad = torch.randn(3, 50, generator=gen, dtype=torch.float64)
-        adam.step(grad)
-        theirs.grad = grad.clone()
-        reference.step()
-    torch.testing.assert_close(ours, theirs.detach())
-    assert not torch.equal(ours, x)
 
 
 def test_dropping_the_rows_out_of_a_members_bag_changes_no_loss_or_gradient() -> None:

@@ -22,13 +22,6 @@ but did not make them the Intel ones. So `main`'s pin is kept per platform (vend
 torch's CPU capability). On a platform with no pin of its own, the test is skipped, and
 the skip message prints the lines to pin. The random case draws no decision from the
 classifiers' rounding, and it is the same everywhere.
-
-Session 16 changed `main`'s lines on purpose: samplers now train with a hand-written
-gradient and one Adam update over all their parameters (apl/learning/stacked.py), which
-rounds differently from autograd and ``torch.optim.Adam``; from 6 transitions the run's
-samplers, and so its lookahead, differ. The AMD pin was recomputed on session 16's AMD
-EPYC; the Intel pin could not be (no Intel machine that session), so on Intel the test
-now skips and prints the lines to pin.
 """
 
 from __future__ import annotations
@@ -54,13 +47,20 @@ n_members = 3
 
 #: per metrics line: (transitions, query cost, solved, labelled atoms, operators) and the
 #: queries per predicate
+_MAIN_START = [
+    ((0, 0, 0, 6, 2), {}),
+    ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
+    ((6, 44, 0, 50, 4), {"Covers": 30, "HandEmpty": 4, "Holding": 10}),
+]
 PINNED: dict[str, dict[str, list[Any]]] = {
     "main": {
+        "GenuineIntel/AVX512": [
+            *_MAIN_START,
+            ((9, 48, 0, 54, 3), {"Covers": 32, "HandEmpty": 5, "Holding": 11}),
+        ],
         "AuthenticAMD/AVX2": [
-            ((0, 0, 0, 6, 2), {}),
-            ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
-            ((6, 45, 0, 51, 3), {"Covers": 31, "HandEmpty": 4, "Holding": 10}),
-            ((9, 47, 0, 53, 3), {"Covers": 33, "HandEmpty": 4, "Holding": 10}),
+            *_MAIN_START,
+            ((9, 50, 0, 56, 4), {"Covers": 35, "HandEmpty": 5, "Holding": 10}),
         ],
     },
     "random": {

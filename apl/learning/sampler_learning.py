@@ -45,7 +45,6 @@ from apl.learning.cache import digest
 from apl.learning.dataset import derived_seed
 from apl.learning.features import column_scaling
 from apl.learning.operator_learning import Partition
-from apl.learning.stacked import Adam, backward, flatten, forward, unflatten
 from apl.learning.threads import single_thread
 from apl.operators import Operator
 from apl.structs import Array, Controller, LiftedAtom, Object, State
@@ -219,6 +218,8 @@ def continue_sampler(
     last_b[..., :p] *= q
     params[-2] = last_w * scale_out
     params[-1] = last_b + shift_out
+    for t in params:
+        t.requires_grad_(True)
     net = copy.deepcopy(previous.net)
     return _train(params, [net], stats, X, Y, previous.controller, n_iter, learning_rate)
 
@@ -239,30 +240,24 @@ def _train(
     n_iter: int,
     learning_rate: float,
 ) -> GaussianSampler:
-    """Adam on the stacked networks ``params`` (one per net); the best one as a sampler.
-
-    The gradient is written out (:func:`_nll_grad`) and one Adam update covers every
-    parameter of every network (:mod:`apl.learning.stacked`): a warm start takes 250 steps
-    after every episode for each operator whose data changed, and autograd with
-    ``torch.optim.Adam`` made each step about twice as dear.
-    """
+    """Adam on the stacked networks ``params`` (one per net); the best one as a sampler."""
     k = len(nets)
     Xt = (torch.as_tensor(X, dtype=torch.float32) - stats["x_shift"]) / stats["x_scale"]
     Yt = (torch.as_tensor(Y, dtype=torch.float32) - stats["y_shift"]) / stats["y_scale"]
+    opt = torch.optim.Adam(params, lr=learning_rate, fused=True)
     Xs, Ys = Xt.expand(k, *Xt.shape), Yt.expand(k, *Yt.shape)
-    shapes = [tuple(p.shape[1:]) for p in params]
-    flat = flatten([p.detach() for p in params])
-    weights = unflatten(flat, shapes)  # views: Adam's in-place steps on flat move them
-    adam = Adam(flat, learning_rate)
-    with single_thread(), torch.no_grad():
+    with single_thread():
         for _ in range(n_iter):
-            adam.step(_nll_grad(weights, Xs, Ys))
-        final = np.nan_to_num(_nll(weights, Xs, Ys).double().numpy(), nan=np.inf)
+            opt.zero_grad(set_to_none=True)
+            _nll(params, Xs, Ys).sum().backward()
+            opt.step()
+        with torch.no_grad():
+            final = np.nan_to_num(_nll(params, Xs, Ys).double().numpy(), nan=np.inf)
     best = int(np.argmin(final))
     log.debug("sampler for %s: training NLL per restart %s", controller.name, final.round(3))
     net = nets[best]
     with torch.no_grad():
-        for linear, weight, bias in zip(_linears(net), weights[::2], weights[1::2], strict=True):
+        for linear, weight, bias in zip(_linears(net), params[::2], params[1::2], strict=True):
             linear.weight.copy_(weight[best].T)
             linear.bias.copy_(bias[best, 0])
     return GaussianSampler(net.eval(), stats, controller, float(final[best]))
@@ -273,8 +268,8 @@ def _stack(nets: Sequence[torch.nn.Sequential]) -> list[torch.Tensor]:
     layers = [_linears(net) for net in nets]
     params = []
     for same_layer in zip(*layers, strict=True):
-        params.append(torch.stack([m.weight.detach().T for m in same_layer]))
-        params.append(torch.stack([m.bias.detach()[None] for m in same_layer]))
+        params.append(torch.stack([m.weight.detach().T for m in same_layer]).requires_grad_())
+        params.append(torch.stack([m.bias.detach()[None] for m in same_layer]).requires_grad_())
     return params
 
 
@@ -284,32 +279,12 @@ def _linears(net: torch.nn.Sequential) -> list[torch.nn.Linear]:
 
 def _nll(params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor) -> torch.Tensor:
     """Each stacked network's mean Gaussian NLL (k,) on rows X (k, n, d), targets Y (k, n, p)."""
-    _, _, clamped, precision, residual = _gaussian(params, X, Y)
-    return (0.5 * (clamped + residual**2 * precision)).mean(dim=(1, 2))
-
-
-def _nll_grad(params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor) -> torch.Tensor:
-    """The gradient of :func:`_nll` (k, n) with respect to each network's flattened
-    parameters (checked against autograd in tests/test_fitting.py). The clamp of the
-    log-variance passes the gradient where the value lies within its limits, limits
-    included, as ``torch.clamp``'s does."""
-    inputs, log_var, _, precision, residual = _gaussian(params, X, Y)
-    count = Y.shape[1] * Y.shape[2]
-    inside = (log_var >= _LOG_VAR_MIN) & (log_var <= _LOG_VAR_MAX)
-    d_mean = -residual * precision / count
-    d_log_var = 0.5 * (1.0 - residual**2 * precision) / count * inside
-    return backward(list(params), inputs, torch.cat([d_mean, d_log_var], dim=2))
-
-
-def _gaussian(
-    params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor
-) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """The layers' inputs, the log-variance, clamped and not, the precision and the
-    residual Y - mean, for :func:`_nll` and :func:`_nll_grad`."""
-    inputs, out = forward(list(params), X)
-    mean, log_var = out.chunk(2, dim=2)
-    clamped = log_var.clamp(_LOG_VAR_MIN, _LOG_VAR_MAX)
-    return inputs, log_var, clamped, torch.exp(-clamped), Y - mean
+    h = X
+    for layer in range(0, len(params) - 2, 2):
+        h = torch.relu(torch.baddbmm(params[layer + 1], h, params[layer]))
+    mean, log_var = torch.baddbmm(params[-1], h, params[-2]).chunk(2, dim=2)
+    log_var = log_var.clamp(_LOG_VAR_MIN, _LOG_VAR_MAX)
+    return (0.5 * (log_var + (Y - mean) ** 2 * torch.exp(-log_var))).mean(dim=(1, 2))
 
 
 def signature(op: Operator) -> str:

@@ -81,12 +81,12 @@ from apl.background import share
 from apl.learning.classifier import FloatArray
 from apl.learning.features import column_scaling
 from apl.learning.lbfgs import minimize
-from apl.learning.stacked import Params, backward, flatten, forward, unflatten
 from apl.learning.threads import single_thread
 from apl.plugins.classifiers.estimator import BinaryClassifier
 
 log = logging.getLogger(__name__)
 
+Params = list[torch.Tensor]
 
 #: the optimisers ``MLPEnsemble(solver=...)`` accepts, with their default iteration caps
 DEFAULT_MAX_ITER = {"lbfgs": 400, "adam": 4000}
@@ -430,7 +430,10 @@ class MLPEnsemble(BinaryClassifier):
     @staticmethod
     def _forward(params: Params, X: torch.Tensor) -> torch.Tensor:
         """Logits (k, r) of members' rows X (k, r, d): one baddbmm per layer for all k."""
-        return forward(params, X)[1].squeeze(-1)
+        h = X
+        for layer in range(0, len(params) - 2, 2):
+            h = torch.relu(torch.baddbmm(params[layer + 1], h, params[layer]))
+        return torch.baddbmm(params[-1], h, params[-2]).squeeze(-1)
 
     def _member_losses(
         self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
@@ -465,7 +468,7 @@ class MLPEnsemble(BinaryClassifier):
         steps (on one Covers training set, 1,069 evaluations in 300 iterations against 711).
         """
         shapes = [tuple(p.shape[1:]) for p in params]
-        flat = flatten(params)
+        flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1)
         X64, y64, w64 = X.double(), y.double(), w
         used = (w > 0).numpy()
 
@@ -473,7 +476,7 @@ class MLPEnsemble(BinaryClassifier):
             x: NDArray[np.float64], idx: NDArray[np.int_]
         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
             rows_t, grad = _loss_and_grad(
-                unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx], w64[idx]
+                _unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx], w64[idx]
             )
             rows = rows_t.numpy()
             worst = np.where(used[idx], rows, 0.0).max(axis=1)
@@ -483,7 +486,7 @@ class MLPEnsemble(BinaryClassifier):
             result = minimize(
                 objective, flat.double().numpy(), max_iter=max_iter, history=self.history
             )
-        trained = unflatten(torch.as_tensor(result.x, dtype=torch.float32), shapes)
+        trained = _unflatten(torch.as_tensor(result.x, dtype=torch.float32), shapes)
         return trained, int(result.iterations.max())
 
     def _train_adam(
@@ -634,20 +637,42 @@ def _params_from_json(message: list[Any]) -> tuple[Params, int]:
     return [torch.tensor(p, dtype=torch.float32) for p in params], int(steps)
 
 
+def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
+    """Rows x (a, n) of flattened members back into stacked (a, ...) tensors of ``shapes``."""
+    sizes = [math.prod(shape) for shape in shapes]
+    return [
+        part.reshape(x.shape[0], *shape)
+        for part, shape in zip(x.split(sizes, dim=1), shapes, strict=True)
+    ]
+
+
 def _loss_and_grad(
     params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
 ) -> tuple[torch.Tensor, ...]:
     """Each member's binary cross-entropy on each of its rows (a, r), and the gradient of
     each member's loss, its rows' losses weighted by w (a, r), with respect to its
-    flattened parameters (a, n): the backward pass written out (:mod:`apl.learning.stacked`;
-    checked against autograd in tests/test_fitting.py), the last layer's logits going
-    through the sigmoid folded into the loss.
+    flattened parameters (a, n).
+
+    ``params`` alternate stacked weights (a, in, out) and biases (a, 1, out), the last
+    layer's logits going through the sigmoid folded into the loss; hidden layers are ReLU.
+    Written out by hand (checked against autograd in tests/test_fitting.py): for these
+    small networks autograd's bookkeeping cost as much as the arithmetic.
     """
-    inputs, out = forward(params, X)
-    logits = out.squeeze(-1)
+    hidden = [X]
+    for layer in range(0, len(params) - 2, 2):
+        hidden.append(torch.relu(torch.baddbmm(params[layer + 1], hidden[-1], params[layer])))
+    logits = torch.baddbmm(params[-1], hidden[-1], params[-2]).squeeze(-1)
     rows = torch.nn.functional.binary_cross_entropy_with_logits(logits, y, reduction="none")
     delta = ((torch.sigmoid(logits) - y) * w).unsqueeze(-1)
-    return rows, backward(params, inputs, delta)
+    grads: list[torch.Tensor] = []
+    for layer in range(len(params) - 2, -1, -2):
+        below = hidden[layer // 2]
+        grads.append(delta.sum(dim=1, keepdim=True))
+        grads.append(torch.bmm(below.transpose(1, 2), delta))
+        if layer:
+            delta = torch.bmm(delta, params[layer].transpose(1, 2)) * (below > 0)
+    flat = [g.reshape(g.shape[0], -1) for g in reversed(grads)]
+    return rows, torch.cat(flat, dim=1)
 
 
 def single_mlp(*, random_state: int = 0, **hyperparameters: Any) -> MLPEnsemble:
