@@ -63,12 +63,12 @@ class _Typed(Hashable, Protocol):
 
 
 S = TypeVar("S", bound=_Typed)
+D = TypeVar("D", bound=_Typed)
 
 #: a group's index, a transition's controller and arguments, its add and delete effects
 _UnifyKey = tuple[
     int, tuple[Controller, tuple[Object, ...]], frozenset[GroundAtom], frozenset[GroundAtom]
 ]
-D = TypeVar("D", bound=_Typed)
 
 
 def _bijections(src: Sequence[S], dst: Sequence[D], fixed: Mapping[S, D]) -> Iterator[dict[S, D]]:
