@@ -195,18 +195,34 @@ def _usable_cores() -> int:
 
 
 class _LiveView:
-    """One refreshed line on a terminal; elsewhere (logs, CI) a line per change of counts."""
+    """One refreshed line on a terminal. Elsewhere (logs, CI) a line per change of counts,
+    and between changes one every ``every_s`` seconds while the running runs advance, so a
+    log of a sweep whose cells take an hour each still shows their transitions."""
 
-    def __init__(self) -> None:
-        self.tty = sys.stderr.isatty()
-        self.last: tuple[int, int, int] | None = None
+    def __init__(
+        self,
+        tty: bool | None = None,
+        every_s: float = 60.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.tty = sys.stderr.isatty() if tty is None else tty
+        self.every_s = every_s
+        self.clock = clock
+        self.last: tuple[int, int, int, int] | None = None
+        self.last_at = -float("inf")
 
     def __call__(self, status: Status) -> None:
-        counts = (status.done, status.running, status.failed)
-        finished = status.done + status.failed == status.total
         if self.tty:
+            finished = status.done + status.failed == status.total
             sys.stderr.write("\r\x1b[2K" + status.line() + ("\n" if finished else ""))
-        elif counts != self.last:
-            sys.stderr.write(status.line() + "\n")
+        else:
+            state = (status.done, status.running, status.failed, status.transitions)
+            now = self.clock()
+            if (
+                self.last is None
+                or state[:3] != self.last[:3]
+                or (state != self.last and now - self.last_at >= self.every_s)
+            ):
+                sys.stderr.write(status.line() + "\n")
+                self.last, self.last_at = state, now
         sys.stderr.flush()
-        self.last = counts

@@ -365,3 +365,33 @@ def test_grid_names_and_seeds_are_checked(tiny_config: Path, tmp_path: Path) -> 
         expand(["pickplace1d"], ["main"], [0], {**base, "transitions": 30}, tmp_path)
     with pytest.raises(SweepError, match="unknown approach"):
         expand(["pickplace1d"], ["mine"], [0], base, tmp_path)
+
+
+def test_a_logged_sweep_shows_its_runs_advancing_between_changes_of_counts(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Off a terminal, the live view writes a line when the counts change, and otherwise
+    at most one a minute while the running runs' transitions grow: a log of an hour-long
+    cell once read "1 running (0 transitions)" for the whole hour."""
+    from apl.sweep import Status
+    from cli.sweep import _LiveView
+
+    now = [0.0]
+    view = _LiveView(tty=False, every_s=60.0, clock=lambda: now[0])
+    for t, running, transitions in [
+        (0, 1, 0),  # first: written
+        (10, 1, 30),  # advanced, but within the minute: not written
+        (70, 1, 60),  # a minute on and advanced: written
+        (80, 1, 60),
+        (200, 1, 60),  # a minute on but not advanced: not written
+        (201, 0, 0),  # counts changed: written at once
+    ]:
+        now[0] = t
+        done = 1 - running
+        view(Status(total=1, done=done, running=running, transitions=transitions))
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(" [")[0] for line in lines] == [
+        "runs: 0/1 done, 1 running (0 transitions), 0 failed, 0 waiting",
+        "runs: 0/1 done, 1 running (60 transitions), 0 failed, 0 waiting",
+        "runs: 1/1 done, 0 running (0 transitions), 0 failed, 0 waiting",
+    ]
