@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from apl.abstraction import abstract
+from apl.abstraction import abstract, goal_holds
 from apl.cli.plan import oracle_planner
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCKS, COVERS, ROBOT_OBJ, TARGETS
@@ -207,13 +207,24 @@ def test_the_planner_is_told_that_parameters_bind_distinct_objects() -> None:
     assert plans(compiled=True) == [[["b1", "b0"]]]
 
 
-def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock() -> None:
+def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     """Refinement that cannot succeed (nothing ever moves) stops after exactly
     ``max_samples`` samples over its sketches, with the clock far away, and says so; the
-    outcome is the same however slow the machine is, since no wall-clock limit decided it."""
+    outcome is the same however slow the machine is, since no wall-clock limit decided it.
+    The classifiers are asked about the unchanged state once per sketch, not per sample."""
+    asked: list[int] = []
+
+    def counted(*args: object) -> bool:
+        asked.append(1)
+        return goal_holds(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr("apl.planning.bilevel.goal_holds", counted)
     domain = PickPlace1D()
     task = next(t for t in domain.sample_tasks("test", 20, seed=0) if len(t.goal) == 2)
     for budget in (37, 400):
+        asked.clear()
         config = BilevelConfig(n_samples=1000, timeout=600.0, max_samples=budget)
         planner = oracle_planner(domain, REGISTRY.create("planners", "pyperplan"), config)
         planner.simulate = lambda state, action: state  # every action leaves the world as it is
@@ -222,6 +233,7 @@ def test_a_hopeless_task_stops_at_its_sample_budget_not_at_the_clock() -> None:
         assert result.metrics["samples"] == budget
         assert "timed_out" not in result.metrics
         assert f"all {budget} refinement samples used" in result.reason
+        assert len(asked) == result.metrics["sketches_tried"]
 
 
 class _Whole:

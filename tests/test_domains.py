@@ -243,6 +243,31 @@ def test_two_rooms_moves_and_turns_only_where_it_can(two_rooms: TwoRooms) -> Non
     assert two_rooms.simulate(there, tr.SYMBOLS.pick.action([robot, block], [])).allclose(there)
 
 
+def test_the_arms_span_refuses_only_targets_inverse_kinematics_cannot_reach() -> None:
+    """Panda.reach refuses a target beyond the arm's span without running inverse
+    kinematics; over targets from 0.3 to 1.5 m from the shoulder, some reached and some
+    beyond the span, its answer is the one inverse kinematics gives with no span check."""
+    world = tr.TwoRoomsWorld()
+    try:
+        panda, rng = world.panda, np.random.default_rng(0)
+        shoulder, span = panda._shoulder.copy(), panda._span
+        targets = []
+        for _ in range(150):
+            direction = rng.normal(size=3)
+            direction[2] = -abs(direction[2])  # below the shoulder, where the hand works
+            distance = rng.uniform(0.3, 1.5)
+            targets.append((shoulder + distance * direction / np.linalg.norm(direction), distance))
+        yaws = rng.uniform(-np.pi, np.pi, size=len(targets))
+        checked = [panda.reach(t, yaw) for (t, _), yaw in zip(targets, yaws, strict=True)]
+        panda._span = np.inf
+        unchecked = [panda.reach(t, yaw) for (t, _), yaw in zip(targets, yaws, strict=True)]
+        assert checked == unchecked
+        assert any(checked)
+        assert any(d > span + 0.01 for _, d in targets)
+    finally:
+        world.close()
+
+
 # -- bad input ------------------------------------------------------------------------------
 
 

@@ -285,6 +285,9 @@ class BilevelPlanner:
         actions: list[Action | None] = [None] * n
         tries = [0] * n
         limits = [self.config.n_samples if len(op.operator.controller.low) else 1 for op in sketch]
+        #: whether subgoal i+1 holds in states[i] itself, once asked: a failed action leaves
+        #: the state as it was, and asking the classifiers again gives the same answer
+        stays: list[bool | None] = [None] * n
         samples = 0
         i = 0
         while i < n:
@@ -301,9 +304,17 @@ class BilevelPlanner:
             action = sketch[i].sample_action(states[i], rng)
             nxt = self.simulate(states[i], action)
             # subgoal ⊆ abstract(nxt), asking the classifiers about the subgoal's atoms only
-            if goal_holds(nxt, subgoals[i + 1], self.interpretation):
+            if nxt.allclose(states[i], atol=0.0):
+                if stays[i] is None:
+                    stays[i] = goal_holds(nxt, subgoals[i + 1], self.interpretation)
+                holds = stays[i]
+            else:
+                holds = goal_holds(nxt, subgoals[i + 1], self.interpretation)
+            if holds:
                 actions[i] = action
                 states[i + 1] = nxt
+                if i + 1 < n:
+                    stays[i + 1] = None
                 i += 1
         return [a for a in actions if a is not None], samples
 

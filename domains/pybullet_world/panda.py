@@ -7,11 +7,17 @@ with :meth:`Panda.touches` at the poses where a controller grasps or releases, a
 controller whose pose is unreachable or in collision fails without changing the state.
 
 Inverse kinematics always starts from the same rest configuration, so the joint solution
-for a target is the same whatever the arm did before.
+for a target is the same whatever the arm did before. A target beyond the arm's span (the
+summed lengths of its links from the shoulder to the grasp point) is refused before inverse
+kinematics runs: no pose reaches it. Evaluating a Two Rooms run whose learned TurnOnDial
+did not need the robot at the dial, 15,564 of 16,028 turns missed the knob, most from the
+other room, and their four rounds of inverse kinematics each were half the simulation's
+time (session 18, docs/performance.md).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -34,6 +40,10 @@ REST = (0.0, -0.4, 0.0, -2.4, 0.0, 2.0, np.pi / 4)
 REACH_TOLERANCE = 1e-3
 _IK_ROUNDS = 4
 _IK_GOOD = 1e-4
+#: the first revolute joint's origin stays put whatever the joints do: the span's centre
+_SHOULDER_LINK = 0
+#: added to the measured span, which pybullet's single-precision frames round
+_SPAN_MARGIN = 1e-4
 
 
 class Panda:
@@ -51,10 +61,35 @@ class Panda:
         self._lower = [float(i[8]) for i in infos]
         self._upper = [float(i[9]) for i in infos]
         self._ranges = [u - lo for lo, u in zip(self._lower, self._upper, strict=True)]
+        self._span = self._measure_span() + _SPAN_MARGIN
+        self._shoulder = np.zeros(3)
         self.set_base(base, yaw)
+
+    def _measure_span(self) -> float:
+        """The summed distances between successive link frames from the shoulder to the
+        grasp point: each is fixed in its parent link, so no pose puts the grasp point
+        further than this from the shoulder (triangle inequality)."""
+        cid = self.scene.client
+        chain = [GRASP_LINK]
+        while chain[-1] != _SHOULDER_LINK:
+            chain.append(int(p.getJointInfo(self.body, chain[-1], physicsClientId=cid)[16]))
+        frames = [
+            np.array(
+                p.getLinkState(self.body, k, computeForwardKinematics=True, physicsClientId=cid)[4]
+            )
+            for k in chain
+        ]
+        return float(sum(np.linalg.norm(a - b) for a, b in itertools.pairwise(frames)))
 
     def set_base(self, position: Vec, yaw: float) -> None:
         self.scene.move_body(self.body, position, yaw)
+        state = p.getLinkState(
+            self.body,
+            _SHOULDER_LINK,
+            computeForwardKinematics=True,
+            physicsClientId=self.scene.client,
+        )
+        self._shoulder = np.array(state[4], dtype=float)
 
     def set_joints(self, joints: Sequence[float]) -> None:
         for j, q in zip(ARM_JOINTS, joints, strict=True):
@@ -74,9 +109,12 @@ class Panda:
     def reach(self, target: Vec, yaw: float = 0.0) -> bool:
         """Pose the arm so the grasp point is at ``target`` with the hand pointing down and
         the fingers opening along the world y axis turned by ``yaw``, inside the joint
-        limits. False when the best solution misses by more than REACH_TOLERANCE."""
-        self.set_joints(REST)
+        limits. False when the best solution misses by more than REACH_TOLERANCE; at once,
+        arm unmoved, when the target is beyond the arm's span."""
         goal = np.asarray(target, dtype=float)
+        if float(np.linalg.norm(goal - self._shoulder)) > self._span + REACH_TOLERANCE:
+            return False
+        self.set_joints(REST)
         down = p.getQuaternionFromEuler([np.pi, 0.0, yaw])
         error = np.inf
         for _ in range(_IK_ROUNDS):
