@@ -9,8 +9,11 @@ from pathlib import Path
 
 import pytest
 
+import apl
+
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "full_run.py"
 CLASSIFIERS = BENCH.with_name("classifiers.py")
+EVALUATION = BENCH.with_name("evaluation.py")
 
 
 def test_full_run_smoke_reports_the_time_split() -> None:
@@ -36,3 +39,17 @@ def test_classifier_benchmark_trains_every_mode() -> None:
     assert result.returncode == 0, result.stderr
     rows = [line.split() for line in result.stdout.splitlines()]
     assert {row[1] for row in rows if row and row[0] == "30"} == {"loop", "batch10", "default"}
+
+
+def test_evaluation_benchmark_gives_one_digest_for_one_build(tmp_path: Path) -> None:
+    """Two builds are compared by its digest, so repeating an evaluation in one build must
+    give the same outcomes, plans and actions (the sample budget decides, not the clock)."""
+    run = tmp_path / "run"
+    config = {"domain": "pickplace1d", "eval_every": 100, "eval_tasks": 1}
+    apl.learn(config, out=run, transitions=12)
+    argv = [str(EVALUATION), str(run), "--tasks", "5", "--repeats", "2"]
+    result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout.strip().splitlines()[-1])
+    assert isinstance(figures["digest"], str) and len(figures["digest"]) == 64
+    assert len(figures["cpu_s"]) == 2 and figures["tasks"] == 5
