@@ -10,7 +10,8 @@ that ``apl report`` reads are copied into ``RESULTS/<domain>/<cell>/seed<k>/``::
     snapshots/*.npz  Covers snapshots, only for ``main`` runs in the paper's setup (the
                      Covers figure reads no others), compacted: see :func:`compact_snapshot`
     summary.json     wall time, transitions, final solved, query cost, build commit (from
-                     the run's build.json, :mod:`apl.provenance`)
+                     the run's build.json, :mod:`apl.provenance`: its latest resume's, and
+                     under ``builds`` every build that ran part of it)
 
 and nothing else (no checkpoint, no log, no learned problems). ``<cell>`` is the
 approach, with the departures from the paper's setup appended (``main-mlp`` for the
@@ -189,6 +190,8 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
     final = metrics[-1]
     wall, source = run_wall_s(run_dir, metrics)
     commit, dirty, commit_source = run_build(run_dir)
+    recorded = provenance.read(RunDir(run_dir).build) or {}
+    builds = [recorded.get("commit"), *(r.get("commit") for r in recorded.get("resumed", []))]
     return {
         "domain": config.domain,
         "cell": cell_name(config),
@@ -206,6 +209,9 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
         "commit": commit,
         "commit_dirty": dirty,
         "commit_source": commit_source,
+        #: every build that ran part of it, the start's first (None where a run began
+        #: before build.json existed); empty for a run with no build.json
+        "builds": builds if recorded else [],
         "source": str(run_dir.resolve()),
         "added": datetime.now().astimezone().isoformat(timespec="seconds"),
     }

@@ -95,6 +95,7 @@ def test_add_keeps_only_a_finished_run_s_small_files(runs: list[Path], tmp_path:
     assert apl_here("results", "add", elsewhere, "--results", results, "--replace").returncode == 0
     summary = json.loads((cell / "summary.json").read_text())
     assert (summary["commit"], summary["commit_dirty"]) == ("c0ffee1", True)
+    assert summary["builds"] == ["feedbee", "c0ffee1"]  # started on one, resumed on another
     listed = apl_here("results", "list", "--results", results)
     assert "pickplace1d/main/seed0  12 transitions" in listed.stdout
 
