@@ -16,6 +16,9 @@ from apl.learning.operator_learning import learn_operators
 from apl.learning.sampler_learning import (
     GaussianSampler,
     SamplerMemory,
+    _network,
+    _nll_and_grad,
+    _stack,
     continue_sampler,
     fit_sampler,
     learn_samplers,
@@ -83,9 +86,34 @@ def test_the_hand_written_gradient_is_autograds() -> None:
     leaves = [p.double().requires_grad_() for p in params]
     ensemble._member_losses(leaves, X, y, w).sum().backward()
     expected = torch.cat([p.grad.reshape(3, -1) for p in leaves if p.grad is not None], dim=1)
-    rows, grad = _loss_and_grad([p.detach() for p in leaves], X, y, w)
-    torch.testing.assert_close(rows, ensemble._row_losses(leaves, X, y).detach())
-    torch.testing.assert_close(grad, expected)
+    rows, grad = _loss_and_grad(
+        [p.detach().numpy() for p in leaves], X.numpy(), y.numpy(), w.numpy()
+    )
+    torch.testing.assert_close(torch.from_numpy(rows), ensemble._row_losses(leaves, X, y).detach())
+    torch.testing.assert_close(torch.from_numpy(grad), expected)
+
+
+def test_the_samplers_hand_written_gradient_is_autograds() -> None:
+    """Samplers train on a gradient written by hand (numpy); it must be autograd's of the
+    mean Gaussian NLL with a clamped log-variance, clamped outputs included."""
+    torch.manual_seed(0)
+    params = _stack([_network(3, (8, 5), 2) for _ in range(3)])
+    params[-1][..., 2:] += torch.tensor([20.0, 0.0])  # one log-variance held by the clamp
+    gen = torch.Generator().manual_seed(1)
+    X, Y = torch.rand(30, 3, generator=gen), torch.randn(30, 2, generator=gen)
+    leaves = [p.clone().requires_grad_() for p in params]
+    h = X.expand(3, 30, 3)
+    for layer in range(0, len(leaves) - 2, 2):
+        h = torch.relu(torch.baddbmm(leaves[layer + 1], h, leaves[layer]))
+    mean, log_var = torch.baddbmm(leaves[-1], h, leaves[-2]).chunk(2, dim=2)
+    log_var = log_var.clamp(-12.0, 4.0)
+    expected = (0.5 * (log_var + (Y - mean) ** 2 * torch.exp(-log_var))).mean(dim=(1, 2))
+    expected.sum().backward()
+    loss, grads = _nll_and_grad([p.numpy() for p in params], X.numpy(), Y.numpy())
+    torch.testing.assert_close(torch.from_numpy(loss), expected.detach())
+    assert leaves[-1].grad is not None and float(leaves[-1].grad[0, 0, 2].abs()) == 0.0
+    for grad, leaf in zip(grads, leaves, strict=True):
+        torch.testing.assert_close(torch.from_numpy(grad), leaf.grad)
 
 
 def test_dropping_the_rows_out_of_a_members_bag_changes_no_loss_or_gradient() -> None:
@@ -101,12 +129,16 @@ def test_dropping_the_rows_out_of_a_members_bag_changes_no_loss_or_gradient() ->
     held = _held_rows(*every)
     assert held[0].shape[1] < 0.75 * every[0].shape[1]  # about a third was out of the bags
     assert torch.equal((held[2] > 0).sum(dim=1), (every[2] > 0).sum(dim=1))
-    params = [p.double() for p in ensemble._init([1, 2, 3, 4])]
-    full_rows, full_grad = _loss_and_grad(params, every[0].double(), every[1].double(), every[2])
-    rows, grad = _loss_and_grad(params, held[0].double(), held[1].double(), held[2])
-    torch.testing.assert_close(grad, full_grad, rtol=1e-10, atol=1e-12)
-    loss = (rows * held[2]).sum(dim=1)
-    torch.testing.assert_close(loss, (full_rows * every[2]).sum(dim=1), rtol=1e-12, atol=0)
+    params = [p.double().numpy() for p in ensemble._init([1, 2, 3, 4])]
+
+    def rows_and_grad(X: torch.Tensor, y: torch.Tensor, w: torch.Tensor) -> tuple[np.ndarray, ...]:
+        return _loss_and_grad(params, X.double().numpy(), y.double().numpy(), w.numpy())
+
+    full_rows, full_grad = rows_and_grad(*every)
+    rows, grad = rows_and_grad(*held)
+    np.testing.assert_allclose(grad, full_grad, rtol=1e-10, atol=1e-12)
+    loss = (rows * held[2].numpy()).sum(axis=1)
+    np.testing.assert_allclose(loss, (full_rows * every[2].numpy()).sum(axis=1), rtol=1e-12, atol=0)
     no_bag = ensemble._distinct(X, y).members([5, 6])[:2]
     assert _held_rows(*no_bag, torch.full((2, 300), 1 / 300))[0] is no_bag[0]  # nothing left out
 

@@ -218,8 +218,6 @@ def continue_sampler(
     last_b[..., :p] *= q
     params[-2] = last_w * scale_out
     params[-1] = last_b + shift_out
-    for t in params:
-        t.requires_grad_(True)
     net = copy.deepcopy(previous.net)
     return _train(params, [net], stats, X, Y, previous.controller, n_iter, learning_rate)
 
@@ -240,27 +238,51 @@ def _train(
     n_iter: int,
     learning_rate: float,
 ) -> GaussianSampler:
-    """Adam on the stacked networks ``params`` (one per net); the best one as a sampler."""
-    k = len(nets)
-    Xt = (torch.as_tensor(X, dtype=torch.float32) - stats["x_shift"]) / stats["x_scale"]
-    Yt = (torch.as_tensor(Y, dtype=torch.float32) - stats["y_shift"]) / stats["y_scale"]
-    opt = torch.optim.Adam(params, lr=learning_rate, fused=True)
-    Xs, Ys = Xt.expand(k, *Xt.shape), Yt.expand(k, *Yt.shape)
+    """Adam on the stacked networks ``params`` (one per net); the best one as a sampler.
+
+    Written in numpy, float32, with the gradient by hand (:func:`_nll_and_grad`) and one
+    Adam update over a flat buffer holding every weight: a step of these small networks
+    was mostly autograd's bookkeeping and ``torch.optim.Adam``'s per-tensor loop, and a
+    warm start (250 steps of one network) took about a third of torch's time this way
+    (docs/performance.md, session 19). The update is ``torch.optim.Adam``'s.
+    """
+    shift, scale = stats["x_shift"].numpy(), stats["x_scale"].numpy()
+    Xn = ((np.asarray(X, dtype=np.float32) - shift) / scale).astype(np.float32)
+    y_shift, y_scale = stats["y_shift"].numpy(), stats["y_scale"].numpy()
+    Yn = ((np.asarray(Y, dtype=np.float32) - y_shift) / y_scale).astype(np.float32)
+    flat = np.concatenate([p.detach().numpy().ravel() for p in params]).astype(np.float32)
+    grad = np.empty_like(flat)
+    weights, grads = _views(flat, params), _views(grad, params)
+    first, second = np.zeros_like(flat), np.zeros_like(flat)
     with single_thread():
-        for _ in range(n_iter):
-            opt.zero_grad(set_to_none=True)
-            _nll(params, Xs, Ys).sum().backward()
-            opt.step()
-        with torch.no_grad():
-            final = np.nan_to_num(_nll(params, Xs, Ys).double().numpy(), nan=np.inf)
+        for step in range(1, n_iter + 1):
+            for into, g in zip(grads, _nll_and_grad(weights, Xn, Yn)[1], strict=True):
+                into[...] = g
+            first *= _BETA1
+            first += (1.0 - _BETA1) * grad
+            second *= _BETA2
+            second += (1.0 - _BETA2) * grad * grad
+            denom = np.sqrt(second) / math.sqrt(1.0 - _BETA2**step) + _ADAM_EPS
+            flat -= (learning_rate / (1.0 - _BETA1**step)) * first / denom
+        final = np.nan_to_num(_nll_and_grad(weights, Xn, Yn)[0].astype(np.float64), nan=np.inf)
     best = int(np.argmin(final))
     log.debug("sampler for %s: training NLL per restart %s", controller.name, final.round(3))
     net = nets[best]
     with torch.no_grad():
-        for linear, weight, bias in zip(_linears(net), params[::2], params[1::2], strict=True):
-            linear.weight.copy_(weight[best].T)
-            linear.bias.copy_(bias[best, 0])
+        for linear, weight, bias in zip(_linears(net), weights[::2], weights[1::2], strict=True):
+            linear.weight.copy_(torch.from_numpy(weight[best].T.copy()))
+            linear.bias.copy_(torch.from_numpy(bias[best, 0].copy()))
     return GaussianSampler(net.eval(), stats, controller, float(final[best]))
+
+
+#: ``torch.optim.Adam``'s defaults, which the samplers have always used
+_BETA1, _BETA2, _ADAM_EPS = 0.9, 0.999, 1e-8
+
+
+def _views(flat: np.ndarray, like: Sequence[torch.Tensor]) -> list[np.ndarray]:
+    """``flat`` cut into consecutive views shaped like the tensors ``like``."""
+    ends = np.cumsum([t.numel() for t in like])
+    return [part.reshape(t.shape) for part, t in zip(np.split(flat, ends[:-1]), like, strict=True)]
 
 
 def _stack(nets: Sequence[torch.nn.Sequential]) -> list[torch.Tensor]:
@@ -268,8 +290,8 @@ def _stack(nets: Sequence[torch.nn.Sequential]) -> list[torch.Tensor]:
     layers = [_linears(net) for net in nets]
     params = []
     for same_layer in zip(*layers, strict=True):
-        params.append(torch.stack([m.weight.detach().T for m in same_layer]).requires_grad_())
-        params.append(torch.stack([m.bias.detach()[None] for m in same_layer]).requires_grad_())
+        params.append(torch.stack([m.weight.detach().T for m in same_layer]))
+        params.append(torch.stack([m.bias.detach()[None] for m in same_layer]))
     return params
 
 
@@ -277,14 +299,41 @@ def _linears(net: torch.nn.Sequential) -> list[torch.nn.Linear]:
     return [m for m in net if isinstance(m, torch.nn.Linear)]
 
 
-def _nll(params: Sequence[torch.Tensor], X: torch.Tensor, Y: torch.Tensor) -> torch.Tensor:
-    """Each stacked network's mean Gaussian NLL (k,) on rows X (k, n, d), targets Y (k, n, p)."""
-    h = X
+def _nll_and_grad(
+    params: Sequence[np.ndarray], X: np.ndarray, Y: np.ndarray
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Each stacked network's mean Gaussian NLL (k,) on rows X (n, d), targets Y (n, p),
+    and its gradient with respect to each of ``params`` (weights (k, in, out) and biases
+    (k, 1, out), layer by layer). The log-variance is clamped, and passes no gradient
+    where the clamp holds it (as ``torch.clamp``). Checked against autograd in
+    tests/test_fitting.py."""
+    hidden = [X]
     for layer in range(0, len(params) - 2, 2):
-        h = torch.relu(torch.baddbmm(params[layer + 1], h, params[layer]))
-    mean, log_var = torch.baddbmm(params[-1], h, params[-2]).chunk(2, dim=2)
-    log_var = log_var.clamp(_LOG_VAR_MIN, _LOG_VAR_MAX)
-    return (0.5 * (log_var + (Y - mean) ** 2 * torch.exp(-log_var))).mean(dim=(1, 2))
+        z = hidden[-1] @ params[layer]
+        z += params[layer + 1]
+        hidden.append(np.maximum(z, 0.0, out=z))
+    out = hidden[-1] @ params[-2]
+    out += params[-1]
+    p = Y.shape[1]
+    mean, raw = out[..., :p], out[..., p:]
+    log_var = np.clip(raw, _LOG_VAR_MIN, _LOG_VAR_MAX)
+    diff = Y - mean
+    precision = np.exp(-log_var)
+    squared = diff * diff * precision
+    scale = np.float32(1.0 / (X.shape[0] * p))
+    loss = 0.5 * (log_var + squared).sum(axis=(1, 2)) * scale
+    delta = np.empty_like(out)
+    delta[..., :p] = -diff * precision * scale
+    inside = (raw >= _LOG_VAR_MIN) & (raw <= _LOG_VAR_MAX)
+    delta[..., p:] = 0.5 * (1.0 - squared) * scale * inside
+    grads: list[np.ndarray] = []
+    for layer in range(len(params) - 2, -1, -2):
+        below = hidden[layer // 2]
+        grads.append(delta.sum(axis=-2, keepdims=True))
+        grads.append((below.T if below.ndim == 2 else below.transpose(0, 2, 1)) @ delta)
+        if layer:
+            delta = (delta @ params[layer].transpose(0, 2, 1)) * (below > 0)
+    return loss, grads[::-1]
 
 
 def signature(op: Operator) -> str:

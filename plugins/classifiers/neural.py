@@ -463,30 +463,26 @@ class MLPEnsemble(BinaryClassifier):
         memory and line search, all evaluated in one batched pass; a member stops once its
         loss on every one of its rows is below ``tol``, or after ``max_iter`` iterations.
 
-        The loss and its gradient come from :func:`_loss_and_grad` (torch), the L-BFGS
-        arithmetic from numpy, both in float64: in float32 the line searches rejected more
-        steps (on one Covers training set, 1,069 evaluations in 300 iterations against 711).
+        The loss and its gradient come from :func:`_loss_and_grad`, the L-BFGS arithmetic
+        from :func:`~apl.learning.lbfgs.minimize`, both numpy and float64: in float32 the
+        line searches rejected more steps (on one Covers training set, 1,069 evaluations in
+        300 iterations against 711).
         """
         shapes = [tuple(p.shape[1:]) for p in params]
-        flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1)
-        X64, y64, w64 = X.double(), y.double(), w
-        used = (w > 0).numpy()
+        flat = torch.cat([p.reshape(p.shape[0], -1) for p in params], dim=1).double().numpy()
+        X64, y64, w64 = X.double().numpy(), y.double().numpy(), w.numpy()
+        used = w64 > 0
 
         def objective(
             x: NDArray[np.float64], idx: NDArray[np.int_]
         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
-            rows_t, grad = _loss_and_grad(
-                _unflatten(torch.from_numpy(x), shapes), X64[idx], y64[idx], w64[idx]
-            )
-            rows = rows_t.numpy()
+            weights = w64[idx]
+            rows, grad = _loss_and_grad(_unflatten(x, shapes), X64[idx], y64[idx], weights)
             worst = np.where(used[idx], rows, 0.0).max(axis=1)
-            return (rows * w64[idx].numpy()).sum(axis=1), grad.numpy(), worst < self.tol
+            return (rows * weights).sum(axis=1), grad, worst < self.tol
 
-        with torch.no_grad():
-            result = minimize(
-                objective, flat.double().numpy(), max_iter=max_iter, history=self.history
-            )
-        trained = _unflatten(torch.as_tensor(result.x, dtype=torch.float32), shapes)
+        result = minimize(objective, flat, max_iter=max_iter, history=self.history)
+        trained = [torch.as_tensor(p, dtype=torch.float32) for p in _unflatten(result.x, shapes)]
         return trained, int(result.iterations.max())
 
     def _train_adam(
@@ -637,42 +633,46 @@ def _params_from_json(message: list[Any]) -> tuple[Params, int]:
     return [torch.tensor(p, dtype=torch.float32) for p in params], int(steps)
 
 
-def _unflatten(x: torch.Tensor, shapes: Sequence[tuple[int, ...]]) -> Params:
-    """Rows x (a, n) of flattened members back into stacked (a, ...) tensors of ``shapes``."""
-    sizes = [math.prod(shape) for shape in shapes]
+def _unflatten(x: NDArray[np.float64], shapes: Sequence[tuple[int, ...]]) -> list[FloatArray]:
+    """Rows x (a, n) of flattened members back into stacked (a, ...) arrays of ``shapes``."""
+    ends = np.cumsum([math.prod(shape) for shape in shapes])
     return [
         part.reshape(x.shape[0], *shape)
-        for part, shape in zip(x.split(sizes, dim=1), shapes, strict=True)
+        for part, shape in zip(np.split(x, ends[:-1], axis=1), shapes, strict=True)
     ]
 
 
 def _loss_and_grad(
-    params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
-) -> tuple[torch.Tensor, ...]:
+    params: Sequence[FloatArray], X: FloatArray, y: FloatArray, w: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Each member's binary cross-entropy on each of its rows (a, r), and the gradient of
     each member's loss, its rows' losses weighted by w (a, r), with respect to its
     flattened parameters (a, n).
 
     ``params`` alternate stacked weights (a, in, out) and biases (a, 1, out), the last
     layer's logits going through the sigmoid folded into the loss; hidden layers are ReLU.
-    Written out by hand (checked against autograd in tests/test_fitting.py): for these
-    small networks autograd's bookkeeping cost as much as the arithmetic.
+    Written out by hand, in numpy (checked against torch's autograd in
+    tests/test_fitting.py): for these small networks autograd's bookkeeping cost as much
+    as the arithmetic, and numpy's float64 matmul of a stack of (r, 32) by (32, 32)
+    matrices took a third of ``torch.bmm``'s time here (docs/performance.md, session 19).
     """
     hidden = [X]
     for layer in range(0, len(params) - 2, 2):
-        hidden.append(torch.relu(torch.baddbmm(params[layer + 1], hidden[-1], params[layer])))
-    logits = torch.baddbmm(params[-1], hidden[-1], params[-2]).squeeze(-1)
-    rows = torch.nn.functional.binary_cross_entropy_with_logits(logits, y, reduction="none")
-    delta = ((torch.sigmoid(logits) - y) * w).unsqueeze(-1)
-    grads: list[torch.Tensor] = []
+        z = hidden[-1] @ params[layer]
+        z += params[layer + 1]
+        hidden.append(np.maximum(z, 0.0, out=z))
+    logits = (hidden[-1] @ params[-2])[..., 0] + params[-1][..., 0]
+    # log(1 + e^z) - y z, without overflow for the large logits of N(0, 1) weights
+    rows = np.maximum(logits, 0.0) - logits * y + np.log1p(np.exp(-np.abs(logits)))
+    delta = ((0.5 * (1.0 + np.tanh(0.5 * logits)) - y) * w)[..., None]
+    grads: list[FloatArray] = []
     for layer in range(len(params) - 2, -1, -2):
         below = hidden[layer // 2]
-        grads.append(delta.sum(dim=1, keepdim=True))
-        grads.append(torch.bmm(below.transpose(1, 2), delta))
+        grads.append(delta.sum(axis=1, keepdims=True))
+        grads.append(below.transpose(0, 2, 1) @ delta)
         if layer:
-            delta = torch.bmm(delta, params[layer].transpose(1, 2)) * (below > 0)
-    flat = [g.reshape(g.shape[0], -1) for g in reversed(grads)]
-    return rows, torch.cat(flat, dim=1)
+            delta = (delta @ params[layer].transpose(0, 2, 1)) * (below > 0)
+    return rows, np.concatenate([g.reshape(g.shape[0], -1) for g in reversed(grads)], axis=1)
 
 
 def single_mlp(*, random_state: int = 0, **hyperparameters: Any) -> MLPEnsemble:
