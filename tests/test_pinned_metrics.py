@@ -11,17 +11,22 @@ purpose (a better learner) updates them here and says so: bootstrap ensemble mem
 (issue 14, session 12) did. Their bags of the initial 1 + 1 labelled atoms per predicate
 often hold one class, so the 0-transition classifiers, and the operators learned through
 them from the demonstrations, changed (5 operators became 2); in this tiny budget (3
-members, 200 iterations) `main` then solves none of the 4 tasks.
+members, 200 iterations) `main` then solved none of the 4 tasks (since session 19's numpy
+fits, 2 and 4 of them at 6 and 9 transitions).
 
-`main`'s last line also depends on the processor. Its entropy decisions sit close to the
-threshold, and torch and MKL pick kernels by instruction set (AVX-512 on the Intel Xeon of
-session 13, AVX2 on the AMD EPYC of session 14), which round differently. The lines
-agreed until 6 transitions, then differed by two queries at 9. Pinning the kernels
-(``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``, ``OPENBLAS_CORETYPE``) changed the numbers again
-but did not make them the Intel ones. So `main`'s pin is kept per platform (vendor and
-torch's CPU capability). On a platform with no pin of its own, the test is skipped, and
-the skip message prints the lines to pin. The random case draws no decision from the
-classifiers' rounding, and it is the same everywhere.
+`main`'s lines also depend on the processor. Its entropy decisions sit close to the
+threshold, and the BLAS libraries pick kernels by instruction set, which round
+differently: with torch's kernels, the AVX-512 Intel Xeon of session 13 and the AVX2 AMD
+EPYC of session 14 agreed until 6 transitions, then differed by two queries at 9, and
+pinning the kernels (``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``, ``OPENBLAS_CORETYPE``) did not
+make them agree. So `main`'s pin is kept per platform (vendor and the instruction set
+torch reports). On a platform with no pin of its own, the test is skipped, and the skip
+message prints the lines to pin. Session 19 moved the ensemble's L-BFGS objective and the
+samplers' training from torch to numpy (a change of rounding, checked by issue 13's
+learning check); its lines were pinned on the AVX-512 AMD EPYC it ran on, and the two
+older platforms' pins, made with torch's kernels, were dropped rather than kept wrong.
+The random case draws no decision from the classifiers' rounding, and it is the same
+everywhere.
 """
 
 from __future__ import annotations
@@ -47,20 +52,13 @@ n_members = 3
 
 #: per metrics line: (transitions, query cost, solved, labelled atoms, operators) and the
 #: queries per predicate
-_MAIN_START = [
-    ((0, 0, 0, 6, 2), {}),
-    ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
-    ((6, 44, 0, 50, 4), {"Covers": 30, "HandEmpty": 4, "Holding": 10}),
-]
 PINNED: dict[str, dict[str, list[Any]]] = {
     "main": {
-        "GenuineIntel/AVX512": [
-            *_MAIN_START,
-            ((9, 48, 0, 54, 3), {"Covers": 32, "HandEmpty": 5, "Holding": 11}),
-        ],
-        "AuthenticAMD/AVX2": [
-            *_MAIN_START,
-            ((9, 50, 0, 56, 4), {"Covers": 35, "HandEmpty": 5, "Holding": 10}),
+        "AuthenticAMD/AVX512": [
+            ((0, 0, 0, 6, 2), {}),
+            ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
+            ((6, 46, 2, 52, 4), {"Covers": 32, "HandEmpty": 4, "Holding": 10}),
+            ((9, 51, 4, 57, 2), {"Covers": 36, "HandEmpty": 5, "Holding": 10}),
         ],
     },
     "random": {

@@ -157,8 +157,8 @@ def fit_sampler(
     """Fit a Gaussian sampler to inputs X (n, d) and controller parameters Y (n, p).
 
     ``restarts`` networks, initialised with seeds drawn from ``seed`` (the first with
-    ``seed`` itself), are trained together, their weights stacked into (k, ...) tensors
-    with one ``torch.baddbmm`` per layer (as the ensemble's members are); the one with
+    ``seed`` itself), are trained together, their weights stacked into (k, ...) arrays
+    with one batched matmul per layer (as the ensemble's members are); the one with
     the lowest final training NLL is kept (the module's docstring has the measurements
     behind this). Each network's loss is its own mean NLL, so
     its gradient, and Adam's update, are those it would get if trained alone; the

@@ -39,8 +39,9 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
   arguments of one type are stretched before they get here
   (:class:`apl.learning.features.RelationalScaling`).
 
-Members are trained together: their weights are stacked into (k, ...) tensors and one
-``torch.baddbmm`` per layer runs every member's forward pass. The loss is the sum of the
+Members are trained together: their weights are stacked into (k, ...) arrays and one
+batched matmul per layer runs every member's forward pass (numpy's under L-BFGS, the
+default, ``torch.baddbmm`` under Adam). The loss is the sum of the
 members' mean binary cross-entropies, so each member's gradient is exactly its own, and
 Adam, being elementwise, then updates each member as if it were trained alone: the
 batched ensemble computes what a loop over members computes, only faster, up to rounding.
