@@ -41,6 +41,7 @@ import numpy as np
 import torch
 
 from apl.config import SAMPLER_ITERATIONS, SAMPLER_RESTARTS
+from apl.learning import mlp
 from apl.learning.cache import digest
 from apl.learning.dataset import derived_seed
 from apl.learning.features import column_scaling
@@ -247,9 +248,9 @@ def _train(
     (docs/performance.md, session 19). The update is ``torch.optim.Adam``'s.
     """
     shift, scale = stats["x_shift"].numpy(), stats["x_scale"].numpy()
-    Xn = ((np.asarray(X, dtype=np.float32) - shift) / scale).astype(np.float32)
+    Xn = (np.asarray(X, dtype=np.float32) - shift) / scale
     y_shift, y_scale = stats["y_shift"].numpy(), stats["y_scale"].numpy()
-    Yn = ((np.asarray(Y, dtype=np.float32) - y_shift) / y_scale).astype(np.float32)
+    Yn = (np.asarray(Y, dtype=np.float32) - y_shift) / y_scale
     flat = np.concatenate([p.detach().numpy().ravel() for p in params]).astype(np.float32)
     grad = np.empty_like(flat)
     weights, grads = _views(flat, params), _views(grad, params)
@@ -307,13 +308,7 @@ def _nll_and_grad(
     (k, 1, out), layer by layer). The log-variance is clamped, and passes no gradient
     where the clamp holds it (as ``torch.clamp``). Checked against autograd in
     tests/test_fitting.py."""
-    hidden = [X]
-    for layer in range(0, len(params) - 2, 2):
-        z = hidden[-1] @ params[layer]
-        z += params[layer + 1]
-        hidden.append(np.maximum(z, 0.0, out=z))
-    out = hidden[-1] @ params[-2]
-    out += params[-1]
+    hidden, out = mlp.forward(params, X)
     p = Y.shape[1]
     mean, raw = out[..., :p], out[..., p:]
     log_var = np.clip(raw, _LOG_VAR_MIN, _LOG_VAR_MAX)
@@ -326,14 +321,7 @@ def _nll_and_grad(
     delta[..., :p] = -diff * precision * scale
     inside = (raw >= _LOG_VAR_MIN) & (raw <= _LOG_VAR_MAX)
     delta[..., p:] = 0.5 * (1.0 - squared) * scale * inside
-    grads: list[np.ndarray] = []
-    for layer in range(len(params) - 2, -1, -2):
-        below = hidden[layer // 2]
-        grads.append(delta.sum(axis=-2, keepdims=True))
-        grads.append((below.T if below.ndim == 2 else below.transpose(0, 2, 1)) @ delta)
-        if layer:
-            delta = (delta @ params[layer].transpose(0, 2, 1)) * (below > 0)
-    return loss, grads[::-1]
+    return loss, mlp.backward(params, hidden, delta)
 
 
 def signature(op: Operator) -> str:

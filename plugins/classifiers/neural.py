@@ -79,6 +79,7 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from apl.background import share
+from apl.learning import mlp
 from apl.learning.classifier import FloatArray
 from apl.learning.features import column_scaling
 from apl.learning.lbfgs import minimize
@@ -657,23 +658,13 @@ def _loss_and_grad(
     as the arithmetic, and numpy's float64 matmul of a stack of (r, 32) by (32, 32)
     matrices took a third of ``torch.bmm``'s time here (docs/performance.md, session 19).
     """
-    hidden = [X]
-    for layer in range(0, len(params) - 2, 2):
-        z = hidden[-1] @ params[layer]
-        z += params[layer + 1]
-        hidden.append(np.maximum(z, 0.0, out=z))
-    logits = (hidden[-1] @ params[-2])[..., 0] + params[-1][..., 0]
+    hidden, out = mlp.forward(params, X)
+    logits = out[..., 0]
     # log(1 + e^z) - y z, without overflow for the large logits of N(0, 1) weights
     rows = np.maximum(logits, 0.0) - logits * y + np.log1p(np.exp(-np.abs(logits)))
     delta = ((0.5 * (1.0 + np.tanh(0.5 * logits)) - y) * w)[..., None]
-    grads: list[FloatArray] = []
-    for layer in range(len(params) - 2, -1, -2):
-        below = hidden[layer // 2]
-        grads.append(delta.sum(axis=1, keepdims=True))
-        grads.append(below.transpose(0, 2, 1) @ delta)
-        if layer:
-            delta = (delta @ params[layer].transpose(0, 2, 1)) * (below > 0)
-    return rows, np.concatenate([g.reshape(g.shape[0], -1) for g in reversed(grads)], axis=1)
+    grads = mlp.backward(params, hidden, delta)
+    return rows, np.concatenate([g.reshape(g.shape[0], -1) for g in grads], axis=1)
 
 
 def single_mlp(*, random_state: int = 0, **hyperparameters: Any) -> MLPEnsemble:
