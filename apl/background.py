@@ -14,7 +14,8 @@ process at once; the result is the same either way.
 
 :func:`share` uses the same children the other way round: to split one piece of work
 whose parts are independent (the batches of members of one ensemble fit) over both
-cores, waiting for all of it.
+cores, waiting for all of it. :class:`BackgroundMap` is the two together: independent jobs
+(an evaluation's test tasks) over several children at once, collected later.
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import multiprocessing
 import os
 import signal
+import time
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar
 
 from apl.lifeline import die_with_parent
 
@@ -140,3 +143,78 @@ def _run_share(
 ) -> Callable[[], list[Any]]:
     """What one worker of :func:`share` computes: its jobs' encoded results, in order."""
     return lambda: [encode(jobs[i]()) for i in part]
+
+
+class BackgroundMap(Generic[T]):
+    """Each job's result, in order, computed by up to ``n_jobs`` forked children at once.
+
+    A child takes the next job no child has taken whenever it finishes one, so jobs of
+    very different lengths (an evaluation's solved tasks take a second, its hopeless ones
+    ten) even out over the children. Nothing is computed in this process, which goes on
+    with its own work meanwhile; :meth:`result` waits for the children. A child sends
+    ``encode(result)`` (JSON-able) and this process keeps ``decode`` of it. With
+    ``fork=False``, or where ``os.fork`` does not exist, the jobs run here at once, in
+    order, and are kept as they are; the results are then the same, provided each job's
+    result does not depend on which jobs ran before it in the same process.
+    """
+
+    def __init__(
+        self,
+        jobs: Sequence[Callable[[], T]],
+        n_jobs: int,
+        *,
+        fork: bool = True,
+        encode: Callable[[T], Any] = _same,
+        decode: Callable[[Any], T] = _same,
+    ) -> None:
+        if n_jobs < 1:
+            raise ValueError(f"n_jobs must be at least 1, got {n_jobs}")
+        self._decode = decode
+        self._count = len(jobs)
+        start = time.perf_counter()
+        if not (fork and hasattr(os, "fork")):
+            self._here: list[T] | None = [job() for job in jobs]
+            self.wall_s = time.perf_counter() - start
+            self._children: list[Background] = []
+            return
+        self._here = None
+        self.wall_s = 0.0
+        # a counter in memory the children share: the index of the next job to take
+        taken = multiprocessing.get_context("fork").Value("i", 0)
+
+        def work() -> dict[str, Any]:
+            done: list[list[Any]] = []
+            while True:
+                with taken.get_lock():
+                    i = taken.value
+                    taken.value += 1
+                if i >= len(jobs):
+                    return {"done": done, "wall_s": time.perf_counter() - start}
+                done.append([i, encode(jobs[i]())])
+
+        workers = max(1, min(n_jobs, len(jobs)))
+        self._children = [Background(work) for _ in range(workers)]
+
+    def cancel(self) -> None:
+        """Stop the children that still run, and reap them."""
+        for child in self._children:
+            child.cancel()
+
+    def result(self) -> list[T]:
+        """Wait for every child; each job's result in the jobs' order. Raises
+        :class:`BackgroundError` if a child raised or died (its jobs are then missing)."""
+        if self._here is not None:
+            return self._here
+        found: dict[int, Any] = {}
+        try:
+            for child in self._children:
+                message = child.result()
+                found.update((i, value) for i, value in message["done"])
+                self.wall_s = max(self.wall_s, message["wall_s"])
+        finally:
+            self.cancel()
+        missing = self._count - len(found)
+        if missing:
+            raise BackgroundError(f"{missing} of {self._count} jobs came back from no child")
+        self._here = [self._decode(found[i]) for i in range(self._count)]
+        return self._here

@@ -100,8 +100,11 @@ class LearnConfig:
     #: evaluate after every this many episodes (and always after the last)
     eval_every: int = 1
     eval_tasks: int = 50
-    #: evaluate in a forked child beside the next episode (same results, less wall time)
+    #: evaluate in forked children beside the next episode (same results, less wall time)
     background_eval: bool = True
+    #: how many forked children judge an evaluation's tasks, each taking the next task left
+    #: (same results; two halve an evaluation that outlasts the episode beside it)
+    eval_workers: int = 2
     demos: int = 50
     #: planning CPU seconds per evaluation task; the wall clock stops one at 5x that
     #: (apl.planning.clock)
@@ -146,7 +149,7 @@ class LearnConfig:
         for name in ("eval_every", "eval_tasks", "demos", "n_abstract", "n_samples",
                      "max_trajs", "max_horizon", "glib_goals", "glib_max_samples",
                      "min_operator_data", "max_samples", "sampler_iterations",
-                     "sampler_restarts"):  # fmt: skip
+                     "sampler_restarts", "eval_workers"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         check_alpha(self.alpha)

@@ -39,6 +39,11 @@ class TaskOutcome:
     #: its continuous actions (see action_json); empty when planning failed
     actions: list[dict[str, Any]] = field(default_factory=list)
 
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> TaskOutcome:
+        """The outcome that :func:`dataclasses.asdict` made ``data`` of."""
+        return cls(**data)
+
 
 @dataclass
 class EvaluationSummary:
@@ -80,6 +85,56 @@ def plan_task(planner: BilevelPlanner, task: Task, index: int, seed: int) -> Bil
     return planner.plan(task, np.random.default_rng([seed, index]), name=f"task{index:03d}")
 
 
+def judge(
+    planner: BilevelPlanner,
+    task: Task,
+    index: int,
+    *,
+    simulate: Simulator,
+    expert: Interpretation,
+    seed: int,
+    max_steps: int,
+) -> TaskOutcome:
+    """Plan for the test task ``index``, execute the plan and let the expert judge it.
+
+    The outcome depends on the task, its index and the seed only, not on the tasks judged
+    before it, so an evaluation's tasks may be judged in any order, in any process.
+    """
+    result = plan_task(planner, task, index, seed)
+    seconds = result.metrics.get("total_s", 0.0)
+    timed_out = bool(result.metrics.get("timed_out", 0.0))
+    if not result.solved:
+        return TaskOutcome(index, False, "planning", result.reason, seconds, 0, timed_out)
+    state = task.init
+    for action in result.actions[:max_steps]:
+        state = simulate(state, action)
+    ok = goal_holds(state, task.goal, expert)
+    return TaskOutcome(
+        index,
+        ok,
+        "" if ok else "execution",
+        "" if ok else "plan executed but the expert says the goal does not hold",
+        seconds,
+        len(result.actions),
+        timed_out,
+        plan_steps(result.sketch),
+        [action_json(a) for a in result.actions],
+    )
+
+
+def summarize(outcomes: Sequence[TaskOutcome]) -> EvaluationSummary:
+    """The counts of an evaluation whose tasks came out as ``outcomes``."""
+    return EvaluationSummary(
+        tasks=len(outcomes),
+        solved=sum(o.solved for o in outcomes),
+        planning_failures=sum(o.failure == "planning" for o in outcomes),
+        execution_failures=sum(o.failure == "execution" for o in outcomes),
+        median_task_s=statistics.median(o.seconds for o in outcomes) if outcomes else 0.0,
+        outcomes=list(outcomes),
+        timeouts=sum(o.timed_out for o in outcomes),
+    )
+
+
 def evaluate(
     planner: BilevelPlanner,
     tasks: Sequence[Task],
@@ -93,37 +148,10 @@ def evaluate(
     """Solve each task with ``planner`` and judge the executed plan with the expert."""
     outcomes: list[TaskOutcome] = []
     for i, task in enumerate(tasks):
-        result = plan_task(planner, task, i, seed)
-        seconds = result.metrics.get("total_s", 0.0)
-        timed_out = bool(result.metrics.get("timed_out", 0.0))
-        if not result.solved:
-            outcome = TaskOutcome(i, False, "planning", result.reason, seconds, 0, timed_out)
-        else:
-            state = task.init
-            for action in result.actions[:max_steps]:
-                state = simulate(state, action)
-            ok = goal_holds(state, task.goal, expert)
-            reason = "" if ok else "plan executed but the expert says the goal does not hold"
-            outcome = TaskOutcome(
-                i,
-                ok,
-                "" if ok else "execution",
-                reason,
-                seconds,
-                len(result.actions),
-                timed_out,
-                plan_steps(result.sketch),
-                [action_json(a) for a in result.actions],
-            )
+        outcome = judge(
+            planner, task, i, simulate=simulate, expert=expert, seed=seed, max_steps=max_steps
+        )
         outcomes.append(outcome)
         if on_task is not None:
             on_task(outcome)
-    return EvaluationSummary(
-        tasks=len(outcomes),
-        solved=sum(o.solved for o in outcomes),
-        planning_failures=sum(o.failure == "planning" for o in outcomes),
-        execution_failures=sum(o.failure == "execution" for o in outcomes),
-        median_task_s=statistics.median(o.seconds for o in outcomes) if outcomes else 0.0,
-        outcomes=outcomes,
-        timeouts=sum(o.timed_out for o in outcomes),
-    )
+    return summarize(outcomes)

@@ -38,10 +38,10 @@ import numpy as np
 from apl import checkpoint as ckpt
 from apl import provenance
 from apl.abstraction import all_ground_atoms
-from apl.background import Background, BackgroundError
+from apl.background import BackgroundError, BackgroundMap
 from apl.config import LearnConfig
 from apl.domain import Domain, split_rng
-from apl.evaluation import evaluate
+from apl.evaluation import TaskOutcome, judge, summarize
 from apl.expert import Expert, OracleExpert, initial_examples
 from apl.explore.explorers import Explorer, ExplorerContext
 from apl.explore.query import QueryContext, QueryPolicy
@@ -58,7 +58,7 @@ from apl.registry import KINDS, PluginError, Registry
 from apl.rundir import RunDir
 from apl.runlock import own
 from apl.snapshots import save_snapshot
-from apl.structs import GroundAtom, State
+from apl.structs import GroundAtom, State, Task
 
 log = logging.getLogger(__name__)
 
@@ -216,7 +216,7 @@ class Run:
         self.progress = ckpt.Progress()
         self.last_eval: dict[str, Any] = {}
         #: the evaluation in flight: its job, its metrics line's header and its line number
-        self._pending: tuple[Background, dict[str, Any], int] | None = None
+        self._pending: tuple[BackgroundMap[TaskOutcome], dict[str, Any], int] | None = None
         #: a checkpoint's text waiting for the pending evaluation's metrics line
         self._deferred: str | None = None
         #: when ``progress.elapsed_s`` was last brought up to date
@@ -410,10 +410,12 @@ class Run:
 
     def _evaluate(self) -> None:
         """Start evaluating the current models on the test tasks; :meth:`_settle` writes
-        the metrics line. The evaluation runs in a forked child beside the next episode
-        (:mod:`apl.background`) unless ``config.background_eval`` is off or the domain's
-        simulator draws random numbers (transition noise): evaluating would then advance
-        the generator that exploration goes on to use, and only this process's copy counts.
+        the metrics line. The tasks are judged by ``config.eval_workers`` forked children
+        beside the next episode (:mod:`apl.background`), unless ``config.background_eval``
+        is off or the domain's simulator draws random numbers (transition noise):
+        evaluating would then advance the generator that exploration goes on to use, and
+        only this process's copy counts. A task's outcome does not depend on where or
+        after which others it is judged, so neither setting changes a result.
         """
         assert self._pending is None, "settle the evaluation in flight first"
         learner = self.parts.learner
@@ -431,21 +433,29 @@ class Run:
             self.progress.query_cost_between = []
         bilevel = learner.planner(self.parts.task_planner, self.parts.bilevel)
         domain = self.parts.domain
+        expert = domain.expert_interpretation()
 
-        def compute() -> dict[str, Any]:
-            start = time.perf_counter()
-            summary = evaluate(
+        def job(index: int, task: Task) -> Callable[[], TaskOutcome]:
+            return lambda: judge(
                 bilevel,
-                self.test_tasks,
+                task,
+                index,
                 simulate=domain.simulate,
-                expert=domain.expert_interpretation(),
+                expert=expert,
                 seed=self.config.seed,
                 max_steps=domain.max_eval_steps,
             )
-            return summary.to_json(with_outcomes=True) | {"eval_s": time.perf_counter() - start}
 
+        jobs = [job(i, task) for i, task in enumerate(self.test_tasks)]
         fork = self.config.background_eval and domain.rng_state() is None
-        self._pending = (Background(compute, fork=fork), header, self.progress.metrics_lines)
+        work = BackgroundMap(
+            jobs,
+            self.config.eval_workers,
+            fork=fork,
+            encode=dataclasses.asdict,
+            decode=TaskOutcome.from_json,
+        )
+        self._pending = (work, header, self.progress.metrics_lines)
         self.progress.metrics_lines += 1  # the line's place, counted by the next checkpoint
 
     def _elapsed(self) -> float:
@@ -460,9 +470,10 @@ class Run:
             job, header, index = self._pending
             self._pending = None
             try:
-                result = job.result()
+                summary = summarize(job.result())
             except BackgroundError as err:
                 raise RunError(f"evaluation at episode {header['episode']} failed: {err}") from None
+            result = summary.to_json(with_outcomes=True) | {"eval_s": job.wall_s}
             self._write_metrics(header, result, index)
         if self._deferred is not None:
             atomic_write_text(self.files.checkpoint, self._deferred)

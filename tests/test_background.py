@@ -1,12 +1,13 @@
-"""Work shared with forked children (apl.background.share)."""
+"""Work shared with forked children (apl.background.share, apl.background.BackgroundMap)."""
 
 from __future__ import annotations
 
 import os
+import time
 
 import pytest
 
-from apl.background import share
+from apl.background import BackgroundError, BackgroundMap, share
 
 
 def test_shared_jobs_give_their_results_in_order_whatever_the_processes() -> None:
@@ -49,3 +50,47 @@ def test_only_a_childs_result_is_encoded() -> None:
     shared = share([lambda: kept, lambda: (3, [4.5])], 2, encode=list, decode=tuple)
     assert shared[0] is kept
     assert shared[1] == (3, [4.5])
+
+
+needs_fork = pytest.mark.skipif(not hasattr(os, "fork"), reason="no os.fork here")
+
+
+@needs_fork
+def test_mapped_jobs_come_back_in_order_from_children_that_take_the_next_job() -> None:
+    """A slow job does not hold up the ones after it: the other child takes them."""
+
+    def job(i: int) -> list[int]:
+        if i == 0:
+            time.sleep(0.5)
+        return [i, os.getpid()]
+
+    work = BackgroundMap([lambda i=i: job(i) for i in range(6)], 2)
+    results = work.result()
+    assert [r[0] for r in results] == list(range(6))
+    slow, *rest = (r[1] for r in results)
+    assert os.getpid() not in {slow, *rest}
+    assert set(rest) == {next(p for p in rest if p != slow)}, "one child took all the rest"
+    assert work.wall_s >= 0.5
+
+
+def test_mapped_jobs_run_here_without_fork_and_give_the_same_results() -> None:
+    jobs = [lambda i=i: (i, i * 0.5) for i in range(4)]
+    here = BackgroundMap(jobs, 2, fork=False).result()
+    assert here == [(i, i * 0.5) for i in range(4)]
+    if hasattr(os, "fork"):
+        forked = BackgroundMap(jobs, 3, encode=list, decode=tuple).result()
+        assert forked == here
+
+
+@needs_fork
+def test_a_mapped_job_that_fails_fails_the_whole_map() -> None:
+    def broken() -> None:
+        raise ValueError("bad job")
+
+    with pytest.raises(BackgroundError, match="bad job"):
+        BackgroundMap([lambda: 1, broken, lambda: 2], 2).result()
+
+
+def test_a_map_needs_a_worker() -> None:
+    with pytest.raises(ValueError, match="n_jobs must be at least 1"):
+        BackgroundMap([lambda: 1], 0)

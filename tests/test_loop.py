@@ -57,7 +57,7 @@ EXPERT_CALLERS = frozenset(
     {
         ("apl/expert.py", "answer"),
         ("apl/expert.py", "initial_examples"),
-        ("apl/evaluation.py", "evaluate"),
+        ("apl/evaluation.py", "judge"),
         ("apl/snapshots.py", "_expert"),
     }
 )
@@ -113,17 +113,20 @@ def test_the_learner_sees_the_expert_only_through_answers(tmp_path: Path) -> Non
     callers = set(_WatchedPickPlace.callers)
     assert callers <= EXPERT_CALLERS, callers - EXPERT_CALLERS
     assert {("apl/expert.py", "answer"), ("apl/expert.py", "initial_examples")} <= callers
-    assert ("apl/evaluation.py", "evaluate") in callers
+    assert ("apl/evaluation.py", "judge") in callers
     assert not hasattr(run.parts.learner, "expert")
 
 
-def test_evaluating_in_a_forked_child_changes_no_result(tmp_path: Path) -> None:
-    """Background evaluation (a forked child beside the next episode) writes the metrics,
-    checkpoint and learned files an in-process evaluation writes, but for the seconds."""
+@pytest.mark.parametrize("workers", [1, 3])
+def test_evaluating_in_forked_children_changes_no_result(tmp_path: Path, workers: int) -> None:
+    """Background evaluation (forked children beside the next episode, each judging the
+    next task left) writes the metrics, checkpoint and learned files an in-process
+    evaluation writes, but for the seconds."""
     runs = {}
     for background in (True, False):
         out = tmp_path / f"background-{background}"
-        runs[background] = run_to_end(small(background_eval=background), out)
+        config = small(background_eval=background, eval_workers=workers, eval_tasks=5)
+        runs[background] = run_to_end(config, out)
     assert metrics(tmp_path / "background-True") == metrics(tmp_path / "background-False")
     assert len(metrics(tmp_path / "background-True")) == runs[True].progress.metrics_lines
     for name in ("learned/domain.pddl",):
