@@ -103,7 +103,8 @@ class LearnConfig:
     #: evaluate in forked children beside the next episode (same results, less wall time)
     background_eval: bool = True
     #: how many forked children judge an evaluation's tasks, each taking the next task left
-    #: (same results; two halve an evaluation that outlasts the episode beside it)
+    #: (same results but for tasks a time limit decides; two halve an evaluation that
+    #: outlasts the episode beside it)
     eval_workers: int = 2
     demos: int = 50
     #: planning CPU seconds per evaluation task; the wall clock stops one at 5x that

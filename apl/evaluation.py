@@ -97,8 +97,9 @@ def judge(
 ) -> TaskOutcome:
     """Plan for the test task ``index``, execute the plan and let the expert judge it.
 
-    The outcome depends on the task, its index and the seed only, not on the tasks judged
-    before it, so an evaluation's tasks may be judged in any order, in any process.
+    The outcome depends on the task, its index and the seed only (and, where a time limit
+    decides it, on the machine), not on the tasks judged before it, so an evaluation's
+    tasks may be judged in any order, in any process.
     """
     result = plan_task(planner, task, index, seed)
     seconds = result.metrics.get("total_s", 0.0)

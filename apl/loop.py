@@ -23,6 +23,7 @@ files, but for the ``eval_s`` and ``elapsed_s`` fields (seconds).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import logging
 import math
@@ -58,7 +59,7 @@ from apl.registry import KINDS, PluginError, Registry
 from apl.rundir import RunDir
 from apl.runlock import own
 from apl.snapshots import save_snapshot
-from apl.structs import GroundAtom, State, Task
+from apl.structs import GroundAtom, State
 
 log = logging.getLogger(__name__)
 
@@ -415,7 +416,9 @@ class Run:
         is off or the domain's simulator draws random numbers (transition noise):
         evaluating would then advance the generator that exploration goes on to use, and
         only this process's copy counts. A task's outcome does not depend on where or
-        after which others it is judged, so neither setting changes a result.
+        after which others it is judged, so neither setting changes a result, but for
+        tasks a time limit decides (docs/performance.md, session 20: with both hardware
+        threads busy a CPU second buys less work).
         """
         assert self._pending is None, "settle the evaluation in flight first"
         learner = self.parts.learner
@@ -433,20 +436,15 @@ class Run:
             self.progress.query_cost_between = []
         bilevel = learner.planner(self.parts.task_planner, self.parts.bilevel)
         domain = self.parts.domain
-        expert = domain.expert_interpretation()
-
-        def job(index: int, task: Task) -> Callable[[], TaskOutcome]:
-            return lambda: judge(
-                bilevel,
-                task,
-                index,
-                simulate=domain.simulate,
-                expert=expert,
-                seed=self.config.seed,
-                max_steps=domain.max_eval_steps,
-            )
-
-        jobs = [job(i, task) for i, task in enumerate(self.test_tasks)]
+        one = functools.partial(
+            judge,
+            bilevel,
+            simulate=domain.simulate,
+            expert=domain.expert_interpretation(),
+            seed=self.config.seed,
+            max_steps=domain.max_eval_steps,
+        )
+        jobs = [functools.partial(one, task, i) for i, task in enumerate(self.test_tasks)]
         fork = self.config.background_eval and domain.rng_state() is None
         work = BackgroundMap(
             jobs,
