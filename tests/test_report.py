@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from scipy import stats
 
 from apl.config import LearnConfig
@@ -26,8 +27,8 @@ from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import AtomDataset, train_classifiers
 from apl.learning.models import Models
 from apl.registry import Registry
-from apl.report import ReportError, write_report
-from apl.report.curves import step_values, t_interval
+from apl.report import ReportError, plots, write_report
+from apl.report.curves import Curve, step_values, t_interval
 from apl.report.runs import condition, find_runs
 from apl.snapshots import save_snapshot, scheduled
 
@@ -190,6 +191,35 @@ def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_d
     assert explorers == {("blocks", "main"), ("blocks", "main (hybrid explorer)")}
     no_actions = [r for r in rows if r["condition"] == "no-actions" and r["metric"] == "solved"]
     assert [r["transitions"] for r in no_actions] == ["0"]  # one point
+
+
+@pytest.mark.parametrize("n_domains", [1, 3])
+def test_a_curve_figures_legend_is_below_its_panels_clear_of_the_title(n_domains: int) -> None:
+    # a one-domain figure's legend, at the right, once ran over the figure's title
+    domains = ["pickplace1d", "two_rooms", "blocks"][:n_domains]
+    conditions = ["main", "main (bald queries, label noise 0.1)", "ask-randomly", "glib"]
+    x = np.array([0.0, 10.0, 20.0])
+    curves = {
+        (d, c, m): Curve(d, c, m, x, x, x - 1, x + 1, np.full(3, 2.0), 2)
+        for d in domains
+        for c in conditions
+        for m in ("solved", "query_cost")
+    }
+    fig = plots.curve_figure(
+        curves, domains, conditions, (("solved", "solved"), ("query_cost", "cost")),
+        plots.colours(conditions), "A long title over the whole figure (beyond the paper)",
+    )  # fmt: skip
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legend = fig.legends[0].get_window_extent(renderer)
+    (title,) = [t for t in fig.texts if t.get_text() == fig.get_suptitle()]
+    assert not legend.overlaps(title.get_window_extent(renderer))
+    panels = [ax.get_tightbbox(renderer) for ax in fig.axes]
+    assert all(box is not None and legend.y1 <= box.y0 for box in panels)
+    whole = fig.bbox
+    assert whole.x0 <= legend.x0 and legend.x1 <= whole.x1 and whole.y0 <= legend.y0
+    assert len(fig.legends[0].get_texts()) == len(conditions)
 
 
 def test_query_table_pools_the_main_runs(runs_root: Path, report_dir: Path) -> None:

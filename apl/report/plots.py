@@ -7,6 +7,7 @@ from a worker or a test. Each condition keeps one colour across every figure of 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -24,6 +25,12 @@ PALETTE = (
 )  # fmt: skip
 
 CurveKey = tuple[str, str, str]  # (domain, condition, metric)
+
+#: a legend's layout at matplotlib's default 10-point font: inches a character takes (a
+#: wide estimate), characters' width of an entry's line and padding, inches a row takes
+LEGEND_IN_PER_CHAR = 0.075
+LEGEND_HANDLE_CHARS = 8
+LEGEND_ROW_IN = 0.25
 
 
 def colours(conditions: Sequence[str]) -> dict[str, str]:
@@ -73,7 +80,8 @@ def curve_figure(
     condition that is one point is drawn as one. ``top`` caps a metric's axis (tasks
     solved at the number of tasks).
     """
-    fig = Figure(figsize=(4.4 * len(domains) + 2.6, 3.0 * len(metrics)), layout="constrained")
+    width, height = 4.4 * len(domains) + 1.0, 3.0 * len(metrics)
+    fig = Figure(figsize=(width, height), layout="constrained")
     axes = fig.subplots(len(metrics), len(domains), squeeze=False)
     shown: dict[str, list[tuple[str, int]]] = {}
     for col, domain in enumerate(domains):
@@ -99,7 +107,12 @@ def curve_figure(
                 ax.set_title(domain if end is None else f"{domain} (to {end:g} transitions)")
     handles = [Line2D([], [], color=colour[c], lw=2, marker="o", ms=0) for c in shown]
     labels = [seeds_label(c, counts) for c, counts in shown.items()]
-    fig.legend(handles, labels, loc="outside right upper")
+    # below the panels, in as many columns as the longest label lets fit: at the right, a
+    # long legend beside one domain's panels ran into the title, centred over the figure
+    longest = max((len(label) for label in labels), default=1) + LEGEND_HANDLE_CHARS
+    ncols = max(1, min(len(labels), int(width / (LEGEND_IN_PER_CHAR * longest))))
+    fig.set_size_inches(width, height + LEGEND_ROW_IN * math.ceil(len(labels) / ncols))
+    fig.legend(handles, labels, loc="outside lower center", ncols=ncols)
     fig.suptitle(title)
     return fig
 
