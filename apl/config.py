@@ -124,6 +124,10 @@ class LearnConfig:
     glib_max_samples: int = GLIB_MAX_SAMPLES
     glib_timeout: float = 1.0
     min_operator_data: int = 10
+    #: an operator also needs this share of the transitions that changed the abstract
+    #: state; 0, the paper's setting, keeps every one with min_operator_data
+    #: (apl.learning.operator_learning)
+    min_operator_share: float = 0.0
     sampler_iterations: int = SAMPLER_ITERATIONS
     sampler_restarts: int = SAMPLER_RESTARTS
     sampler_warm_iterations: int = SAMPLER_WARM_ITERATIONS
@@ -156,6 +160,11 @@ class LearnConfig:
         check_alpha(self.alpha)
         for name in ("random_query_p", "label_noise"):
             check_probability(name, getattr(self, name))
+        if not 0.0 <= self.min_operator_share < 1.0:
+            raise ConfigError(
+                f"min_operator_share must lie in [0, 1) (a share of the data), "
+                f"got {self.min_operator_share}"
+            )
         for name in ("timeout", "glib_timeout", "fit_timeout"):
             value = getattr(self, name)
             # setitimer refuses seconds past about 1e10 (fit_timeout is one): say it here
@@ -189,7 +198,8 @@ class LearnConfig:
         """How this run departs from the paper's setup for its approach, as (setting,
         value) pairs in a fixed order: an explorer or query policy other than the
         approach's (apl's own, beyond the paper), then the three settings the paper varies
-        (classifier, label noise, transition noise). Results cells
+        (classifier, label noise, transition noise), then apl's operator filter
+        (``min_operator_share``, beyond the paper). Results cells
         (:func:`apl.results.cell_name`) and report lines
         (:func:`apl.report.runs.condition`) are named from these."""
         found = []
@@ -203,6 +213,8 @@ class LearnConfig:
             found.append(("label noise", f"{self.label_noise:g}"))
         if self.transition_noise > 0:
             found.append(("transition noise", f"{self.transition_noise:g}"))
+        if self.min_operator_share > 0:
+            found.append(("operator share", f"{self.min_operator_share:g}"))
         return found
 
     def to_json(self) -> dict[str, Any]:

@@ -63,6 +63,7 @@ class Learner:
         *,
         seed: int,
         min_operator_data: int = 10,
+        min_operator_share: float = 0.0,
         sampler_iterations: int = SAMPLER_ITERATIONS,
         sampler_restarts: int = SAMPLER_RESTARTS,
         sampler_warm_iterations: int = SAMPLER_WARM_ITERATIONS,
@@ -71,6 +72,7 @@ class Learner:
         self.classifier = classifier
         self.seed = seed
         self.min_operator_data = min_operator_data
+        self.min_operator_share = min_operator_share
         self.sampler_iterations = sampler_iterations
         self.sampler_restarts = sampler_restarts
         self.sampler_warm_iterations = sampler_warm_iterations
@@ -105,6 +107,7 @@ class Learner:
             interpretation,
             self.min_operator_data,
             self.abstractions,
+            self.min_operator_share,
         )
         operators = learn_samplers(
             partitions,

@@ -107,6 +107,7 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         factory,
         seed=config.seed,
         min_operator_data=config.min_operator_data,
+        min_operator_share=config.min_operator_share,
         sampler_iterations=config.sampler_iterations,
         sampler_restarts=config.sampler_restarts,
         sampler_warm_iterations=config.sampler_warm_iterations,

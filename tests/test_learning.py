@@ -277,6 +277,29 @@ def test_min_data_drops_rare_partitions(domain: PickPlace1D, demos: list[Transit
     assert _learn(domain, demos[:5], domain.expert_interpretation()) == []
 
 
+def test_min_share_drops_partitions_below_a_share_of_the_changing_transitions(
+    domain: PickPlace1D, demos: list[Transition]
+) -> None:
+    """The share is of the transitions that changed the abstract state (those operators
+    are learned from), and it applies on top of min_data, never below it."""
+    expert = domain.expert_interpretation()
+    data = demos + _random_transitions(domain, "explore", 100, 20, seed=SEED)
+    every = learn_operators(data, domain.predicates, expert, min_data=1)
+    sizes = sorted(len(p.segments) for p in every)
+    changed = sum(sizes)
+    assert len(set(sizes)) >= 3
+    for cut in sorted(set(sizes))[1:3]:  # a share between two partition sizes
+        share = (cut - 0.5) / changed
+        kept = learn_operators(data, domain.predicates, expert, min_data=1, min_share=share)
+        assert equal_up_to_renaming(
+            [p.operator for p in kept], [p.operator for p in every if len(p.segments) >= cut]
+        )
+    tiny = 0.5 / changed  # below every partition: min_data alone decides
+    assert [
+        p.operator for p in learn_operators(data, domain.predicates, expert, 10, None, tiny)
+    ] == (_learn(domain, data, expert))
+
+
 def test_equal_up_to_renaming_notices_real_differences(domain: PickPlace1D) -> None:
     pick, place = domain.reference_operators()
     assert equal_up_to_renaming([place, pick], [pick, place])

@@ -99,6 +99,8 @@ OUT_OF_RANGE: list[tuple[str, Any, str]] = [
     ("timeout", float("nan"), "timeout must be > 0 and at most"),
     ("transition_noise", -0.5, "transition_noise must be >= 0"),
     ("transition_noise", float("nan"), "transition_noise must be >= 0"),
+    ("min_operator_share", 1.0, "min_operator_share must lie in [0, 1)"),
+    ("min_operator_share", -0.01, "min_operator_share must lie in [0, 1)"),
     *[(key, 0, f"{key} must be >= 1") for key in (
         "eval_every", "eval_tasks", "demos", "n_abstract", "n_samples", "max_trajs",
         "max_horizon", "glib_goals", "min_operator_data", "sampler_iterations")],

@@ -20,7 +20,13 @@ none of the paper's domains needs them.
 
 Transitions that change nothing in the abstract state teach no operator and are skipped
 (otherwise every failed action would form a no-op operator). Partitions with fewer than
-``min_data`` transitions are dropped, as in the paper. Operators are named
+``min_data`` transitions are dropped, as in the paper; with ``min_share`` > 0, so are those
+holding less than that share of the transitions that changed the abstract state (the
+authors' code has the same rule, in percent, off by default). A misclassified atom that
+recurs in a few per cent of the data forms an effect cluster of its own, an operator
+with a spurious extra effect that the planner then prefers because it achieves more
+(docs/results.md, "Spurious operators in Blocks"); a share rule drops it where an absolute
+count cannot, since the count of such transitions grows with the data. Operators are named
 ``<Controller><i>``, numbered per controller in the order their partitions first appear in
 the data: the data only grow between retrainings, so names stay as stable as they can.
 """
@@ -179,6 +185,7 @@ def learn_operators(
     interpretation: Interpretation,
     min_data: int = 10,
     abstractions: AbstractionCache | None = None,
+    min_share: float = 0.0,
 ) -> list[Partition]:
     """Operators learned from ``transitions`` under ``interpretation``, with their data.
 
@@ -212,7 +219,9 @@ def learn_operators(
                 break
         else:
             groups.append(_Group.start(t, before, add, delete))
-    kept = [g for g in groups if len(g.members) >= min_data]
+    changed = sum(len(g.members) for g in groups)
+    least = max(min_data, min_share * changed)
+    kept = [g for g in groups if len(g.members) >= least]
     kept.sort(key=lambda g: g.controller.name)
     counts: Counter[str] = Counter()
     partitions = []

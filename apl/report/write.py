@@ -179,6 +179,7 @@ def _main_with(
         "transition noise": transitions,
         "explorer": explorer,
         "query policy": queries,
+        "operator share": False,
     }
     departed = {setting for setting, _ in r.config.departures() if named[setting] is not None}
     wanted = {setting for setting, on in named.items() if on}
