@@ -295,9 +295,8 @@ def test_min_share_drops_partitions_below_a_share_of_the_changing_transitions(
             [p.operator for p in kept], [p.operator for p in every if len(p.segments) >= cut]
         )
     tiny = 0.5 / changed  # below every partition: min_data alone decides
-    assert [
-        p.operator for p in learn_operators(data, domain.predicates, expert, 10, None, tiny)
-    ] == (_learn(domain, data, expert))
+    floor = learn_operators(data, domain.predicates, expert, min_data=10, min_share=tiny)
+    assert [p.operator for p in floor] == _learn(domain, data, expert)
 
 
 def test_equal_up_to_renaming_notices_real_differences(domain: PickPlace1D) -> None:

@@ -26,7 +26,9 @@ authors' code has the same rule, in percent, off by default). A misclassified at
 recurs in a few per cent of the data forms an effect cluster of its own, an operator
 with a spurious extra effect that the planner then prefers because it achieves more
 (docs/results.md, "Spurious operators in Blocks"); a share rule drops it where an absolute
-count cannot, since the count of such transitions grows with the data. Operators are named
+count cannot, since the count of such transitions grows with the data, but not one that
+recurs above the share (one Blocks seed of three was held back by such a cluster, so the
+rule is an option, not a fix). Operators are named
 ``<Controller><i>``, numbered per controller in the order their partitions first appear in
 the data: the data only grow between retrainings, so names stay as stable as they can.
 """
