@@ -128,6 +128,10 @@ class LearnConfig:
     #: state; 0, the paper's setting, keeps every one with min_operator_data
     #: (apl.learning.operator_learning)
     min_operator_share: float = 0.0
+    #: after each episode's retraining, ask the expert about the effects of each learned
+    #: operator's first this many transitions; 0, the paper's setting, asks nothing of
+    #: the kind (apl.explore.effects; not after the first training, on the demonstrations)
+    effect_checks: int = 0
     sampler_iterations: int = SAMPLER_ITERATIONS
     sampler_restarts: int = SAMPLER_RESTARTS
     sampler_warm_iterations: int = SAMPLER_WARM_ITERATIONS
@@ -147,7 +151,8 @@ class LearnConfig:
             )
         _choice("approach", self.approach, APPROACHES)
         _choice("expert", self.expert, EXPERTS)
-        for name in ("seed", "transitions", "max_episodes", "sampler_warm_iterations"):
+        for name in ("seed", "transitions", "max_episodes", "sampler_warm_iterations",
+                     "effect_checks"):  # fmt: skip
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ConfigError(f"{name} must be >= 0, got {value}")
@@ -199,7 +204,8 @@ class LearnConfig:
         value) pairs in a fixed order: an explorer or query policy other than the
         approach's (apl's own, beyond the paper), then the three settings the paper varies
         (classifier, label noise, transition noise), then apl's operator filter
-        (``min_operator_share``, beyond the paper). Results cells
+        (``min_operator_share``) and effect checks (``effect_checks``), both beyond the
+        paper. Results cells
         (:func:`apl.results.cell_name`) and report lines
         (:func:`apl.report.runs.condition`) are named from these."""
         found = []
@@ -215,6 +221,8 @@ class LearnConfig:
             found.append(("transition noise", f"{self.transition_noise:g}"))
         if self.min_operator_share > 0:
             found.append(("operator share", f"{self.min_operator_share:g}"))
+        if self.effect_checks > 0:
+            found.append(("effect checks", str(self.effect_checks)))
         return found
 
     def to_json(self) -> dict[str, Any]:

@@ -19,7 +19,7 @@ from apl.learning.cache import AbstractionCache, FitCache
 from apl.learning.classifier import ClassifierFactory, PredicateClassifier
 from apl.learning.dataset import AtomDataset, Transition, train_classifiers
 from apl.learning.models import Models
-from apl.learning.operator_learning import learn_operators
+from apl.learning.operator_learning import Partition, learn_operators
 from apl.learning.sampler_learning import SamplerMemory, learn_samplers
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner, Simulator
 from apl.planning.planner import TaskPlanner
@@ -79,6 +79,9 @@ class Learner:
         self.dataset = AtomDataset()
         self.transitions: list[Transition] = []
         self.models: Models | None = None
+        #: the last retraining's operators with the transitions each was learned from
+        #: (not saved: retraining a resumed run's data gives them again)
+        self.partitions: tuple[Partition, ...] = ()
         # the last retraining's fits: most episodes leave some predicates' labels and some
         # partitions' transitions unchanged, and refitting those would give the same models;
         # the samplers' memory also holds what warm starts continue from (checkpointed)
@@ -109,6 +112,7 @@ class Learner:
             self.abstractions,
             self.min_operator_share,
         )
+        self.partitions = tuple(partitions)
         operators = learn_samplers(
             partitions,
             self.seed,

@@ -4,8 +4,10 @@ Initialisation: scripted demonstrations on the demo tasks, plus one positive and
 negative labelled atom per predicate; train. Then episodes until the transition budget is
 spent: reset to the next exploration task, and for up to h steps query the expert about the
 current state (the query policy picks the atoms) and take an action (the explorer picks
-it); retrain after every episode; evaluate on the held-out tasks every ``eval_every``
-episodes. Evaluation also runs once before exploration, at 0 transitions.
+it); retrain after every episode (with ``effect_checks``, beyond the paper, then ask about
+the learned operators' effects and retrain again if anything was asked); evaluate on the
+held-out tasks every ``eval_every`` episodes. Evaluation also runs once before exploration,
+at 0 transitions.
 
 The run directory::
 
@@ -44,6 +46,7 @@ from apl.config import LearnConfig
 from apl.domain import Domain, split_rng
 from apl.evaluation import TaskOutcome, judge, summarize
 from apl.expert import Expert, OracleExpert, initial_examples
+from apl.explore.effects import effect_queries
 from apl.explore.explorers import Explorer, ExplorerContext
 from apl.explore.query import QueryContext, QueryPolicy
 from apl.human import HumanExpert
@@ -350,6 +353,8 @@ class Run:
         while not self._finished():
             self._episode()
             self.parts.learner.retrain()
+            if self.config.effect_checks and self._check_effects():
+                self.parts.learner.retrain()
             self.progress.episode += 1
             self._write_learned()
             last = self._finished()
@@ -399,8 +404,20 @@ class Run:
             state = nxt
 
     def _query(self, state: State, atoms: list[GroundAtom], models: Models) -> None:
-        """Ask the expert what the query policy picks; count the cost per predicate."""
-        query = self.parts.query_policy(state, atoms, models.interpretation, self.rng)
+        """Ask the expert what the query policy picks."""
+        self._ask(state, self.parts.query_policy(state, atoms, models.interpretation, self.rng))
+
+    def _check_effects(self) -> bool:
+        """Ask the expert about the learned operators' effects (:mod:`apl.explore.effects`);
+        whether anything was asked, so that the models must be refitted."""
+        learner = self.parts.learner
+        queries = effect_queries(learner.partitions, learner.dataset, self.config.effect_checks)
+        for state, atoms in queries:
+            self._ask(state, atoms)
+        return bool(queries)
+
+    def _ask(self, state: State, query: list[GroundAtom]) -> None:
+        """Ask the expert about ``query`` in ``state``; count the cost per predicate."""
         if not query:
             return
         for atom, label in self.parts.expert.answer(state, query):

@@ -1,4 +1,5 @@
-"""Test-session set-up shared by every test module.
+"""Test-session set-up shared by every test module, and the PickPlace1D fixtures that
+several modules use (``domain``, ``demos``; a module of another domain defines its own).
 
 ``apl`` commands run under ``PYTHONHASHSEED=0`` and execute themselves again when started
 without it (``apl.cli.entry``); the commands the tests start as subprocesses inherit it
@@ -9,11 +10,27 @@ from __future__ import annotations
 
 import os
 
+import pytest
+
 from apl.cli.entry import HASH_SEED
+from apl.domains.pickplace1d import PickPlace1D
+from apl.learner import demonstrations
+from apl.learning.dataset import Transition
 
 #: this process's own hash seed, set before it started (this module cannot change it)
 _OWN_HASH_SEED = os.environ.get("PYTHONHASHSEED")
 os.environ["PYTHONHASHSEED"] = HASH_SEED
+
+
+@pytest.fixture(scope="module")
+def domain() -> PickPlace1D:
+    return PickPlace1D()
+
+
+@pytest.fixture(scope="module")
+def demos(domain: PickPlace1D) -> list[Transition]:
+    """The scripted demonstrations of 50 demo tasks, seed 0."""
+    return demonstrations(domain, 50, 0)
 
 
 def pytest_report_header() -> str | None:

@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
 import torch
 
 from apl.domains.pickplace1d import PickPlace1D
-from apl.learner import demonstrated_states, demonstrations
+from apl.learner import demonstrated_states
 from apl.learning.dataset import Transition
 from apl.learning.lbfgs import minimize
 from apl.learning.operator_learning import learn_operators
@@ -27,16 +26,6 @@ from apl.learning.sampler_learning import (
 from apl.plugins.classifiers.neural import MLPEnsemble, _held_rows, _loss_and_grad
 
 SEED = 0
-
-
-@pytest.fixture(scope="module")
-def domain() -> PickPlace1D:
-    return PickPlace1D()
-
-
-@pytest.fixture(scope="module")
-def demos(domain: PickPlace1D) -> list[Transition]:
-    return demonstrations(domain, 50, SEED)
 
 
 def _covers_atoms(domain: PickPlace1D, tasks: int, split: str) -> tuple[np.ndarray, np.ndarray]:

@@ -40,11 +40,6 @@ from apl.structs import GroundAtom, State
 SEED = 0
 
 
-@pytest.fixture(scope="module")
-def domain() -> PickPlace1D:
-    return PickPlace1D()
-
-
 def _random_transitions(
     domain: PickPlace1D, split: str, n_tasks: int, steps: int, seed: int
 ) -> list[Transition]:
@@ -70,11 +65,6 @@ def _label_everything(domain: PickPlace1D, states: list[State]) -> AtomDataset:
         for atom in all_ground_atoms(domain.predicates, state.objects):
             data.add(state, atom, bool(expert[atom.predicate](state, [atom.objects])[0]))
     return data
-
-
-@pytest.fixture(scope="module")
-def demos(domain: PickPlace1D) -> list[Transition]:
-    return demonstrations(domain, 50, SEED)
 
 
 @pytest.fixture(scope="module")

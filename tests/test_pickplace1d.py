@@ -11,11 +11,6 @@ from apl.domains.pickplace1d.world import BLOCKS, PICK_PLACE, ROBOT_OBJ, TARGETS
 from apl.structs import State
 
 
-@pytest.fixture(scope="module")
-def domain() -> PickPlace1D:
-    return PickPlace1D()
-
-
 def test_initial_states_follow_the_appendix(domain: PickPlace1D) -> None:
     tasks = domain.sample_tasks("test", 200, seed=0)
     holding = 0

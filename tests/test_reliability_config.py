@@ -101,6 +101,7 @@ OUT_OF_RANGE: list[tuple[str, Any, str]] = [
     ("transition_noise", float("nan"), "transition_noise must be >= 0"),
     ("min_operator_share", 1.0, "min_operator_share must lie in [0, 1)"),
     ("min_operator_share", -0.01, "min_operator_share must lie in [0, 1)"),
+    ("effect_checks", -1, "effect_checks must be >= 0"),
     *[(key, 0, f"{key} must be >= 1") for key in (
         "eval_every", "eval_tasks", "demos", "n_abstract", "n_samples", "max_trajs",
         "max_horizon", "glib_goals", "min_operator_data", "sampler_iterations")],

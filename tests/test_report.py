@@ -85,6 +85,8 @@ def runs_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
         write_run(root, "blocks", "main", seed)
         write_run(root, "blocks", "ask-all", seed)
         write_run(root, "blocks", "main", seed, explorer="hybrid")
+        write_run(root, "blocks", "main", seed, min_operator_share=0.05)
+        write_run(root, "blocks", "main", seed, effect_checks=3)
     (root / "not-a-run").mkdir()
     (root / "not-a-run" / "metrics.jsonl").write_text("")  # no config.json: ignored
     return root
@@ -144,7 +146,8 @@ def test_report_writes_every_figure_and_table(runs_root: Path, report_dir: Path)
     out = report_dir
     names = {p.name for p in out.iterdir()} - {"summary.md"}
     for figure in ("main_results", "failures", "ensemble_ablation", "noisy_transitions",
-                   "noisy_labels", "noisy_labels_query_policies", "explorers"):  # fmt: skip
+                   "noisy_labels", "noisy_labels_query_policies", "explorers",
+                   "operator_learning"):  # fmt: skip
         assert {f"{figure}.png", f"{figure}.csv"} <= names
         assert (out / f"{figure}.png").stat().st_size > 10_000
     assert {"query_percentages.csv", "query_percentages.md", "runs.csv"} <= names
@@ -152,7 +155,7 @@ def test_report_writes_every_figure_and_table(runs_root: Path, report_dir: Path)
     for name in names:
         assert f"({name})" in summary or name == "query_percentages.md"
     assert "No `main` run with snapshots" in summary  # these hand-written runs have none
-    assert len(read_csv(out / "runs.csv")) == len(find_runs([runs_root])) == 27
+    assert len(read_csv(out / "runs.csv")) == len(find_runs([runs_root])) == 31
 
 
 def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_dir: Path) -> None:
@@ -189,6 +192,12 @@ def test_curve_csv_holds_the_seed_means_of_the_metrics(runs_root: Path, report_d
     assert policies == {"main", "main (label noise 0.05)", "main (bald queries, label noise 0.05)"}
     explorers = {(r["domain"], r["condition"]) for r in read_csv(out / "explorers.csv")}
     assert explorers == {("blocks", "main"), ("blocks", "main (hybrid explorer)")}
+    operators = {(r["domain"], r["condition"]) for r in read_csv(out / "operator_learning.csv")}
+    assert operators == {
+        ("blocks", "main"),
+        ("blocks", "main (operator share 0.05)"),
+        ("blocks", "main (effect checks 3)"),
+    }
     no_actions = [r for r in rows if r["condition"] == "no-actions" and r["metric"] == "solved"]
     assert [r["transitions"] for r in no_actions] == ["0"]  # one point
 

@@ -208,6 +208,8 @@ def test_cell_names_keep_the_ablation_apart() -> None:
     assert cell_name(fast_config(explorer="lookahead")) == "main"  # main's own explorer
     shared = fast_config(domain="blocks", min_operator_share=0.05)
     assert cell_name(shared) == "main-operator-share-0.05"
+    checked = fast_config(domain="blocks", effect_checks=3)
+    assert cell_name(checked) == "main-effect-checks-3"
 
 
 def test_a_cell_run_before_a_config_key_existed_is_the_same_run(tmp_path: Path) -> None:

@@ -170,20 +170,31 @@ def _main_with(
     transitions: bool = False,
     explorer: bool = False,
     queries: bool | None = False,
+    operators: bool = False,
 ) -> bool:
     """A ``main`` run that departs from the paper's setup in exactly the named settings
-    (``queries=None``: with or without its own query policy)."""
+    (``queries=None``: with or without its own query policy; ``operators``: in one or both
+    of apl's operator filter and effect checks)."""
     named = {
         "classifier": classifier,
         "label noise": labels,
         "transition noise": transitions,
         "explorer": explorer,
         "query policy": queries,
-        "operator share": False,
     }
-    departed = {setting for setting, _ in r.config.departures() if named[setting] is not None}
+    either = {setting for setting, on in named.items() if on is None}
+    departed = {setting for setting, _ in r.config.departures()} - either
     wanted = {setting for setting, on in named.items() if on}
-    return r.config.approach == "main" and departed == wanted
+    checked = departed & _OPERATOR_SETTINGS
+    return (
+        r.config.approach == "main"
+        and departed - _OPERATOR_SETTINGS == wanted
+        and bool(checked) == operators
+    )
+
+
+#: apl's own departures in operator learning (beyond the paper)
+_OPERATOR_SETTINGS = frozenset({"operator share", "effect checks"})
 
 
 @dataclass(frozen=True)
@@ -228,6 +239,12 @@ _VARIANTS = (
         lambda r: _main_with(r, explorer=True),
         "`main` runs with another explorer (`apl sweep --approaches main --explorer hybrid`)",
         base=("main", "glib"),
+    ),
+    _Variant(
+        "operator_learning",
+        "Operator filters and effect checks (beyond the paper)",
+        lambda r: _main_with(r, operators=True),
+        "`main` runs with `min_operator_share` or `effect_checks` set (`apl sweep --config`)",
     ),
 )
 
