@@ -43,6 +43,8 @@ class Progress:
     episode: int = 0
     transitions: int = 0
     query_cost: int = 0
+    #: the part of ``query_cost`` that effect checks asked (``effect_checks``; 0 without)
+    effect_check_queries: int = 0
     queries_per_predicate: dict[str, int] = field(default_factory=dict)
     metrics_lines: int = 0
     done: bool = False
@@ -162,7 +164,7 @@ def load(path: Path, domain: Domain) -> Checkpoint:
     return Checkpoint(progress, rngs, dataset, transitions, samplers, config_sha256)
 
 
-_COUNTERS = ("episode", "transitions", "query_cost", "metrics_lines")
+_COUNTERS = ("episode", "transitions", "query_cost", "effect_check_queries", "metrics_lines")
 
 
 def are_cost_points(value: Any) -> bool:

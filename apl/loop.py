@@ -414,6 +414,7 @@ class Run:
         queries = effect_queries(learner.partitions, learner.dataset, self.config.effect_checks)
         for state, atoms in queries:
             self._ask(state, atoms)
+            self.progress.effect_check_queries += len(atoms)
         return bool(queries)
 
     def _ask(self, state: State, query: list[GroundAtom]) -> None:
@@ -426,6 +427,13 @@ class Run:
         counts = self.progress.queries_per_predicate
         for atom in query:
             counts[atom.predicate.name] = counts.get(atom.predicate.name, 0) + 1
+
+    def _effect_check_count(self) -> dict[str, int]:
+        """The metrics line's share of the query cost that effect checks asked; absent
+        from runs without them, so the paper's runs write the lines they always wrote."""
+        if not self.config.effect_checks:
+            return {}
+        return {"effect_check_queries": self.progress.effect_check_queries}
 
     def _evaluate(self) -> None:
         """Start evaluating the current models on the test tasks; :meth:`_settle` writes
@@ -445,6 +453,7 @@ class Run:
             "transitions": self.progress.transitions,
             "query_cost": self.progress.query_cost,
             "queries_per_predicate": dict(sorted(self.progress.queries_per_predicate.items())),
+            **self._effect_check_count(),
             "labelled_atoms": len(learner.dataset),
             "operators": len(learner.require_models().operators),
             "elapsed_s": round(self._elapsed(), 3),
@@ -580,8 +589,9 @@ class Run:
 
 
 #: the whole-number fields of a metrics line
-_METRIC_COUNTS = ("episode", "transitions", "query_cost", "labelled_atoms", "operators", "tasks",
-                  "solved", "planning_failures", "execution_failures", "timeouts")  # fmt: skip
+_METRIC_COUNTS = ("episode", "transitions", "query_cost", "effect_check_queries", "labelled_atoms",
+                  "operators", "tasks", "solved", "planning_failures", "execution_failures",
+                  "timeouts")  # fmt: skip
 
 
 def _counted_metrics(path: Path, counted: int) -> list[str]:

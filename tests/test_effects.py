@@ -116,13 +116,17 @@ def test_effect_checks_ask_each_atom_once_and_only_of_the_first_transitions(
 
 
 def test_a_run_with_effect_checks_asks_more_and_resumes_exactly(tmp_path: Path) -> None:
-    """The checks' questions are counted in the query cost, and a run stopped after an
-    episode and resumed writes the same metrics as one that was not stopped."""
+    """The checks' questions are counted in the query cost, and their share of it on its
+    own (a line the paper's runs do not write); a run stopped after an episode and resumed
+    writes the same metrics as one that was not stopped."""
     config = small(transitions=12, effect_checks=2).to_json()
     apl.learn(small(transitions=12).to_json(), out=tmp_path / "plain")
     apl.learn(config, out=tmp_path / "whole")
     plain, whole = metrics(tmp_path / "plain"), metrics(tmp_path / "whole")
     assert whole[-1]["query_cost"] > plain[-1]["query_cost"]
+    assert 0 < whole[-1]["effect_check_queries"] < whole[-1]["query_cost"]
+    assert whole[0]["effect_check_queries"] == 0  # no checks after the initial training
+    assert not any("effect_check_queries" in line for line in plain)
 
     class Stop(Exception):
         pass
