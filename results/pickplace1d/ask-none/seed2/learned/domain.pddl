@@ -1,0 +1,113 @@
+(define (domain pickplace1d)
+  (:requirements :strips :typing)
+  (:types block target robot)
+  (:predicates
+    (Covers ?x0 - block ?x1 - target)
+    (Holding ?x0 - robot ?x1 - block)
+    (HandEmpty ?x0 - robot)
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace0
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot)
+    :precondition (and
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1))
+    :effect (and
+        (HandEmpty ?robot0)
+        (not (Holding ?robot0 ?block0))
+        (not (Holding ?robot0 ?block1)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace1
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot ?target0 - target)
+    :precondition (and
+        (Covers ?block1 ?target0)
+        (HandEmpty ?robot0))
+    :effect (and
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1)
+        (not (Covers ?block1 ?target0))
+        (not (HandEmpty ?robot0)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace2
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot ?target0 - target ?target1 - target)
+    :precondition (and
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1))
+    :effect (and
+        (Covers ?block1 ?target0)
+        (Covers ?block1 ?target1)
+        (HandEmpty ?robot0)
+        (not (Holding ?robot0 ?block0))
+        (not (Holding ?robot0 ?block1)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace3
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot)
+    :precondition (and (HandEmpty ?robot0))
+    :effect (and
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1)
+        (not (HandEmpty ?robot0)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace4
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot ?target0 - target)
+    :precondition (and
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1))
+    :effect (and
+        (Covers ?block1 ?target0)
+        (HandEmpty ?robot0)
+        (not (Holding ?robot0 ?block0))
+        (not (Holding ?robot0 ?block1)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace5
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot ?target0 - target)
+    :precondition (and
+        (Covers ?block0 ?target0)
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1))
+    :effect (and
+        (HandEmpty ?robot0)
+        (not (Covers ?block0 ?target0))
+        (not (Holding ?robot0 ?block0))
+        (not (Holding ?robot0 ?block1)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace6
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot ?target0 - target)
+    :precondition (and (HandEmpty ?robot0))
+    :effect (and
+        (Covers ?block1 ?target0)
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1)
+        (not (HandEmpty ?robot0)))
+  )
+
+  ; controller: PickPlace()
+  (:action PickPlace7
+    :parameters (?block0 - block ?block1 - block ?robot0 - robot ?target0 - target ?target1 - target)
+    :precondition (and
+        (Covers ?block0 ?target0)
+        (Covers ?block0 ?target1)
+        (Covers ?block1 ?target0)
+        (Covers ?block1 ?target1)
+        (HandEmpty ?robot0))
+    :effect (and
+        (Holding ?robot0 ?block0)
+        (Holding ?robot0 ?block1)
+        (not (Covers ?block1 ?target0))
+        (not (Covers ?block1 ?target1))
+        (not (HandEmpty ?robot0)))
+  )
+)
