@@ -331,6 +331,13 @@ class Run:
         if lines:
             self.last_eval = json.loads(lines[-1])
         atomic_write_text(path, "".join(lines))
+        started_on = provenance.start_platform(self.files.build)
+        if started_on is not None and started_on != provenance.platform():
+            log.warning(
+                "this run started on platform %s and resumes on %s: their BLAS kernels "
+                "round differently, so it will not equal an uninterrupted run (build.json "
+                "records both)", started_on, provenance.platform(),
+            )  # fmt: skip
         provenance.record_resume(self.files.build)  # last: a refused resume writes nothing
 
     def explore(self, on_progress: ProgressHook | None = None) -> None:

@@ -212,6 +212,9 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
         #: every build that ran part of it, the start's first (None where a run began
         #: before build.json existed); empty for a run with no build.json
         "builds": builds if recorded else [],
+        #: the platforms (apl.provenance.platform) of those parts, in the same order; None
+        #: for a part run before build.json named its platform
+        "platforms": provenance.platforms(recorded) if recorded else [],
         "source": str(run_dir.resolve()),
         "added": datetime.now().astimezone().isoformat(timespec="seconds"),
     }

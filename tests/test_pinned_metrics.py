@@ -19,14 +19,25 @@ threshold, and the BLAS libraries pick kernels by instruction set, which round
 differently: with torch's kernels, the AVX-512 Intel Xeon of session 13 and the AVX2 AMD
 EPYC of session 14 agreed until 6 transitions, then differed by two queries at 9, and
 pinning the kernels (``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``, ``OPENBLAS_CORETYPE``) did not
-make them agree. So `main`'s pin is kept per platform (vendor and the instruction set
-torch reports). On a platform with no pin of its own, the test is skipped, and the skip
-message prints the lines to pin. Session 19 moved the ensemble's L-BFGS objective and the
-samplers' training from torch to numpy (a change of rounding, checked by issue 13's
-learning check); its lines were pinned on the AVX-512 AMD EPYC it ran on, and the two
-older platforms' pins, made with torch's kernels, were dropped rather than kept wrong.
-The random case draws no decision from the classifiers' rounding, and it is the same
-everywhere.
+make them agree. So `main`'s pin is kept per platform (vendor, the instruction set torch
+reports and, since session 25, OpenBLAS's core: below). On a platform with no pin of its
+own, the test is skipped, and the skip message prints the lines to pin. Session 19 moved
+the ensemble's L-BFGS objective and the samplers' training from torch to numpy (a change
+of rounding, checked by issue 13's learning check); its lines were pinned on the AVX-512
+AMD EPYC it ran on, and the two older platforms' pins, made with torch's kernels, were
+dropped rather than kept wrong. The random case draws no decision from the classifiers'
+rounding, and it is the same everywhere.
+
+Since session 19 the fits run on numpy, whose OpenBLAS picks its kernels by the core it
+detects, not by the instruction set alone: session 25's AMD EPYC of family 26 (Zen 5)
+reports AVX-512 like session 19's, but OpenBLAS 0.3.31 does not know that core and falls
+back to its Haswell kernels, and `main` there solved 3 tasks with 3 operators at 6
+transitions where the pin said 2 with 4 (the same at 3c04cf3, where the pin was made).
+Forced onto OpenBLAS's SkylakeX or Cooperlake kernels (``OPENBLAS_CORETYPE``), the same
+machine gives session 19's lines exactly, as it should if session 19's AVX-512 EPYC was a
+Zen 3 or 4, which OpenBLAS runs on those kernels. So the platform (apl.provenance.platform, which
+each run's build.json records) also names OpenBLAS's core, and session 19's pin stands
+under both of those cores.
 """
 
 from __future__ import annotations
@@ -35,8 +46,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import torch
 from reliability_support import apl, metrics
+
+from apl import provenance
 
 #: a short PickPlace1D run that solves some tasks: 9 transitions, 4 evaluation tasks
 CONFIG = """\
@@ -52,13 +64,21 @@ n_members = 3
 
 #: per metrics line: (transitions, query cost, solved, labelled atoms, operators) and the
 #: queries per predicate
+SESSION_19_ZEN4 = [
+    ((0, 0, 0, 6, 2), {}),
+    ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
+    ((6, 46, 2, 52, 4), {"Covers": 32, "HandEmpty": 4, "Holding": 10}),
+    ((9, 51, 4, 57, 2), {"Covers": 36, "HandEmpty": 5, "Holding": 10}),
+]
 PINNED: dict[str, dict[str, list[Any]]] = {
     "main": {
-        "AuthenticAMD/AVX512": [
+        "AuthenticAMD/AVX512/SkylakeX": SESSION_19_ZEN4,
+        "AuthenticAMD/AVX512/Cooperlake": SESSION_19_ZEN4,
+        "AuthenticAMD/AVX512/Haswell": [
             ((0, 0, 0, 6, 2), {}),
             ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
-            ((6, 46, 2, 52, 4), {"Covers": 32, "HandEmpty": 4, "Holding": 10}),
-            ((9, 51, 4, 57, 2), {"Covers": 36, "HandEmpty": 5, "Holding": 10}),
+            ((6, 46, 3, 52, 3), {"Covers": 32, "HandEmpty": 4, "Holding": 10}),
+            ((9, 51, 3, 57, 3), {"Covers": 34, "HandEmpty": 6, "Holding": 11}),
         ],
     },
     "random": {
@@ -70,19 +90,6 @@ PINNED: dict[str, dict[str, list[Any]]] = {
         ],
     },
 }
-
-
-def platform() -> str:
-    """The processor's vendor and the instruction set torch's kernels use here."""
-    vendor = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("vendor_id"):
-                vendor = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{vendor}/{torch.backends.cpu.get_cpu_capability()}"
 
 
 OPTIONS = {
@@ -107,7 +114,7 @@ def test_a_short_run_gives_its_pinned_metrics(case: str, tmp_path: Path) -> None
         for r in metrics(run)
     ]
     pins = PINNED[case]
-    expected = pins.get("any", pins.get(platform()))
+    expected = pins.get("any", pins.get(provenance.platform()))
     if expected is None:
-        pytest.skip(f"no {case} pin for platform {platform()}; its lines here: {got}")
+        pytest.skip(f"no {case} pin for platform {provenance.platform()}; its lines here: {got}")
     assert got == expected

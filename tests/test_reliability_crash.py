@@ -14,6 +14,7 @@ temporary file is left behind) and a kill between a metrics line and its checkpo
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -37,6 +38,7 @@ from reliability_support import (
 )
 
 from apl import checkpoint as ckpt
+from apl import provenance
 from apl.domains.pickplace1d import PickPlace1D
 from apl.loop import Run, build
 from apl.registry import Registry
@@ -199,6 +201,26 @@ def test_a_write_killed_midway_leaves_a_temporary_that_resume_removes(tmp_path: 
     run.resume()
     assert not temporaries(run_dir)
     _assert_same_files(_files(run_dir), finished)
+
+
+def test_a_resume_on_another_platform_says_so_and_records_both(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    run_dir = tmp_path / "run"
+    learn_in_process(run_dir, max_episodes=2)
+    build_json = run_dir / "build.json"
+    recorded = json.loads(build_json.read_text())
+    assert recorded["platform"] == provenance.platform() and recorded["cpu"]
+    recorded["platform"] = "GenuineIntel/AVX2/Haswell"  # as if it began on another machine
+    build_json.write_text(json.dumps(recorded))
+    config = fast_config(max_episodes=2)
+    run = Run(config, run_dir, build(config, Registry.discover(use_env=False), run_dir))
+    with caplog.at_level(logging.WARNING, logger="apl"):
+        run.resume()
+    assert "started on platform GenuineIntel/AVX2/Haswell" in caplog.text
+    assert "will not equal an uninterrupted run" in caplog.text
+    resumed = json.loads(build_json.read_text())
+    assert provenance.platforms(resumed) == ["GenuineIntel/AVX2/Haswell", provenance.platform()]
 
 
 def test_a_restart_drops_the_metrics_line_of_a_run_killed_before_its_checkpoint(

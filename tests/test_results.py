@@ -23,6 +23,7 @@ from reliability_support import (
     one_line_error,
 )
 
+from apl import provenance
 from apl.config import LearnConfig
 from apl.loop import Run, build
 from apl.registry import Registry
@@ -74,6 +75,7 @@ def test_add_keeps_only_a_finished_run_s_small_files(runs: list[Path], tmp_path:
     # adding checkout's: a run made in one checkout and added from another keeps its build
     assert summary["commit_source"] == "run"
     assert summary["commit"] == json.loads((runs[0] / "build.json").read_text())["commit"]
+    assert summary["platforms"] == [provenance.platform()]  # whose kernels rounded its fits
     # compacted snapshots: the mean in float16, no entropy; a third of the size or less
     for name in snapshots:
         with np.load(cell / name) as snap, np.load(runs[0] / name) as whole:
@@ -96,6 +98,7 @@ def test_add_keeps_only_a_finished_run_s_small_files(runs: list[Path], tmp_path:
     summary = json.loads((cell / "summary.json").read_text())
     assert (summary["commit"], summary["commit_dirty"]) == ("c0ffee1", True)
     assert summary["builds"] == ["feedbee", "c0ffee1"]  # started on one, resumed on another
+    assert summary["platforms"] == [None, None]  # a build.json from before platforms
     listed = apl_here("results", "list", "--results", results)
     assert "pickplace1d/main/seed0  12 transitions" in listed.stdout
 
