@@ -297,6 +297,34 @@ def _final_run(
     return RunData(Path(f"{domain}-{seed}"), cfg, metrics)
 
 
+def test_main_beats_ask_randomly_where_its_seeds_solve_more_over_the_range() -> None:
+    """The paper's "Main is selecting its queries judiciously": Main's learning curve above
+    Ask Randomly's by Welch's test, in each domain; the detail says how the query costs
+    compare, since the paper meant them to be about equal."""
+    from apl.report.claims import verdicts
+
+    groups: dict[tuple[str, str], list[Any]] = {}
+    for seed, jitter in enumerate((-1.0, 0.0, 1.0)):
+        for domain, by_main, by_random in (
+            ("pickplace1d", 45, 20),
+            ("two_rooms", 45, 44),
+            ("blocks", 45, 2),
+        ):
+            for approach, solved, cost in (
+                ("main", by_main, 800),
+                ("ask-randomly", by_random, 200),
+            ):
+                run = _final_run(domain, solved + jitter, cost, seed, approach=approach)
+                groups.setdefault((domain, run.condition), []).append(run)
+    judged = {v.claim: v for v in verdicts(groups)}
+    claim = judged["Main beats Ask Randomly: it selects its queries judiciously"]
+    assert claim.verdict == "holds in pickplace1d, blocks only"
+    assert "ask-randomly asks 25% of main's" in claim.details[0]
+    del groups[("blocks", "ask-randomly")]
+    claim = {v.claim: v for v in verdicts(groups)}[claim.claim]
+    assert claim.verdict == "not enough data: cells missing blocks/ask-randomly"
+
+
 def test_the_beyond_paper_claims_follow_their_rules() -> None:
     """The hybrid must be lower than neither lookahead nor GLIB; BALD must cost less for as
     many tasks solved, or solve more for no more queries; each judged per domain or noise

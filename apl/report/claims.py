@@ -226,6 +226,17 @@ def verdicts(groups: Groups) -> list[Verdict]:
         )
         return Outcome(None if len(a) < 2 else bool(share <= POOR), text)
 
+    def judicious(d: str) -> Outcome:
+        first = beats("ask-randomly")(d)
+        qa, qb, end = paired(groups, d, "main", "ask-randomly", cost_at_end)
+        share = np.mean(qb) / np.mean(qa) if np.mean(qa) > 0 else float("nan")
+        text = (
+            f"{first.text}; query cost at {end:g} transitions, main {np.mean(qa):.0f} vs "
+            f"ask-randomly {np.mean(qb):.0f} (ask-randomly asks {100 * share:.0f}% of main's; "
+            "the paper set its rate to about match main's)"
+        )
+        return Outcome(first.holds, text)
+
     def nearly_solved(d: str) -> Outcome:
         mine = [r for r in runs(d, "main") if r.final["episode"] >= 50]
         if not mine:
@@ -252,6 +263,10 @@ def verdicts(groups: Groups) -> list[Verdict]:
             groups, domains, ("main", "glib"), glib,
         ),
         _judge("Ask None is poor", groups, domains, ("main", "ask-none"), ask_none),
+        _judge(
+            "Main beats Ask Randomly: it selects its queries judiciously",
+            groups, domains, ("main", "ask-randomly"), judicious,
+        ),
         _judge(
             "The ensemble beats the single MLP (Main against Main with an MLP)",
             groups, domains, ("main", "main (mlp)"), beats("main (mlp)"),
