@@ -38,6 +38,9 @@ APPROACHES: dict[str, tuple[str, str]] = {
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
 #: the paper's classifier, the ensemble; any other is a departure (LearnConfig.departures)
 DEFAULT_CLASSIFIER = "ensemble"
+#: Ask Randomly's chance of asking about each ground atom (the paper's appendix: chosen
+#: to about match Main's query rate)
+PAPER_RANDOM_QUERY_P = 0.03
 #: Adam steps per sampler fit (the authors' 1,000; apl/learning/sampler_learning.py says why)
 SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
@@ -115,7 +118,7 @@ class LearnConfig:
     #: refinement samples per task, the work budget that decides planning (bilevel.py)
     max_samples: int = MAX_SAMPLES
     alpha: float = 0.05
-    random_query_p: float = 0.03
+    random_query_p: float = PAPER_RANDOM_QUERY_P
     max_trajs: int = 100
     max_horizon: int = 2
     glib_goals: int = 10
@@ -202,7 +205,8 @@ class LearnConfig:
     def departures(self) -> list[tuple[str, str]]:
         """How this run departs from the paper's setup for its approach, as (setting,
         value) pairs in a fixed order: an explorer or query policy other than the
-        approach's (apl's own, beyond the paper), then the three settings the paper varies
+        approach's (apl's own, beyond the paper), then random queries' rate where it is
+        not the paper's, then the three settings the paper varies
         (classifier, label noise, transition noise), then apl's operator filter
         (``min_operator_share``) and effect checks (``effect_checks``), both beyond the
         paper. Results cells
@@ -213,6 +217,8 @@ class LearnConfig:
             found.append(("explorer", self.explorer_name))
         if self.query_policy_departs:
             found.append(("query policy", self.query_policy_name))
+        if self.query_policy_name == "random" and self.random_query_p != PAPER_RANDOM_QUERY_P:
+            found.append(("random query p", f"{self.random_query_p:g}"))
         if self.classifier != DEFAULT_CLASSIFIER:
             found.append(("classifier", self.classifier))
         if self.label_noise > 0:

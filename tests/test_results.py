@@ -27,6 +27,7 @@ from apl import provenance
 from apl.config import LearnConfig
 from apl.loop import Run, build
 from apl.registry import Registry
+from apl.report.runs import condition
 from apl.results import ResultsError, add, cell_name, check_same, missing
 
 TASKS = 3
@@ -213,6 +214,13 @@ def test_cell_names_keep_the_ablation_apart() -> None:
     assert cell_name(shared) == "main-operator-share-0.05"
     checked = fast_config(domain="blocks", effect_checks=3)
     assert cell_name(checked) == "main-effect-checks-3"
+    # Ask Randomly at another rate than the paper's is another cell; the rate is moot where
+    # no random queries are asked
+    matched = fast_config(approach="ask-randomly", random_query_p=0.13)
+    assert cell_name(matched) == "ask-randomly-random-query-p-0.13"
+    assert condition(matched) == "ask-randomly (random query p 0.13)"
+    assert cell_name(fast_config(approach="ask-randomly")) == "ask-randomly"
+    assert cell_name(fast_config(random_query_p=0.13)) == "main"
 
 
 def test_a_cell_run_before_a_config_key_existed_is_the_same_run(tmp_path: Path) -> None:
