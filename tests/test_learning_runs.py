@@ -9,12 +9,15 @@ docs/results.md, "Learning runs in the suite"), set below what was measured:
   of 103 (session 4's committed seed-0 run: 49/50 at 90, and only 4/50 at 30: this seed
   learns ``Covers`` between 60 and 75 transitions). Bar: 45/50. ``ask-all``'s query cost
   after 30 transitions: 280, more than ``main`` asks in 90.
-* Two Rooms ``main``, seed 0, 60 transitions, 20 tasks: measured 16/20 at a query cost of
-  414, 3 of the first 5 tasks solved with plans the reference domain accepts. Session 25's
-  AMD EPYC of family 26 (Zen 5), on which numpy's OpenBLAS runs its Haswell kernels
-  (tests/test_pinned_metrics.py), measured 10/20 with 2 of the first 5 valid, and passed the
-  old bar of 12/20 when forced onto the SkylakeX kernels (``OPENBLAS_CORETYPE=SkylakeX``):
-  the rounding, not the build, moved it. Bars: 10/20 (the start solves at most 2), and 2 of 5.
+* Two Rooms ``main``, seed 0, 80 transitions, 20 tasks. At 60 transitions (the bar's
+  until session 25) it measured 16/20 at a query cost of 414, 3 of the first 5 tasks solved
+  with plans the reference domain accepts; session 25's AMD EPYC of family 26 (Zen 5), on
+  which numpy's OpenBLAS runs its Haswell kernels (tests/test_pinned_metrics.py), measured
+  10/20 with 2 of 5 valid, below the bar of 12/20, and passed it when forced onto the
+  SkylakeX kernels (``OPENBLAS_CORETYPE=SkylakeX``: 17/20, 3 of 5): the rounding, not the
+  build, moved it, at a budget where the run is still learning. At 80 transitions the
+  Haswell kernels measured 18/20 (query cost 644) and the SkylakeX kernels 15/20 (677),
+  4 of 5 valid each. Bars: 12/20 (the start solves at most 2), and 2 of 5.
 * Blocks ``main`` (slow tier), seed 1, 160 transitions, 20 tasks: measured 16/20 at a query
   cost of 1,286 (18 December 2026, bootstrap members; at 100 transitions seeds 0-2 solved
   1, 0 and 1: bootstrap members learn Blocks later than members on every row, whose seed
@@ -219,12 +222,12 @@ def balanced_accuracy(
     return 0.5 * (hits[True] / totals[True] + hits[False] / totals[False])
 
 
-@pytest.mark.slow  # about 1.5 minutes on an idle machine, 4.5 on a busy one
+@pytest.mark.slow  # about 2 minutes on an idle machine, 6 on a busy one
 def test_main_on_two_rooms_solves_tasks(tmp_path: Path) -> None:
     run_dir, lines = _learn(
-        tmp_path, domain="two_rooms", approach="main", seed=0, transitions=60, eval_tasks=20
+        tmp_path, domain="two_rooms", approach="main", seed=0, transitions=80, eval_tasks=20
     )
-    assert lines[0]["solved"] <= 2 and lines[-1]["solved"] >= 10, lines[-1]
+    assert lines[0]["solved"] <= 2 and lines[-1]["solved"] >= 12, lines[-1]
     assert check_solved_plans_on_the_reference_domain(run_dir, "two_rooms", 5) >= 2
 
 
