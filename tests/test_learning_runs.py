@@ -9,7 +9,7 @@ docs/results.md, "Learning runs in the suite"), set below what was measured:
   of 103 (session 4's committed seed-0 run: 49/50 at 90, and only 4/50 at 30: this seed
   learns ``Covers`` between 60 and 75 transitions). Bar: 45/50. ``ask-all``'s query cost
   after 30 transitions: 280, more than ``main`` asks in 90.
-* Two Rooms ``main``, seed 0, 80 transitions, 20 tasks. At 60 transitions (the bar's
+* Two Rooms ``main``, seed 0, 80 transitions, 20 tasks. At 60 transitions (the budget
   until session 25) it measured 16/20 at a query cost of 414, 3 of the first 5 tasks solved
   with plans the reference domain accepts; session 25's AMD EPYC of family 26 (Zen 5), on
   which numpy's OpenBLAS runs its Haswell kernels (tests/test_pinned_metrics.py), measured
