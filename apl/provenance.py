@@ -118,10 +118,10 @@ def start_platform(path: Path) -> str | None:
     return platform_name if isinstance(platform_name, str) else None
 
 
-def platforms(recorded: dict[str, Any]) -> list[str | None]:
-    """The platforms that ran parts of a run, the start's first (None for a part recorded
-    before build.json named its platform)."""
-    return [recorded.get("platform"), *(r.get("platform") for r in recorded.get("resumed", []))]
+def per_part(recorded: dict[str, Any], key: str) -> list[Any]:
+    """``key`` (``"commit"``, ``"platform"``) of each part of a run, the start's first
+    (None for a part recorded before build.json held that key)."""
+    return [recorded.get(key), *(r.get(key) for r in recorded.get("resumed", []))]
 
 
 def read(path: Path) -> dict[str, Any] | None:

@@ -191,7 +191,6 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
     wall, source = run_wall_s(run_dir, metrics)
     commit, dirty, commit_source = run_build(run_dir)
     recorded = provenance.read(RunDir(run_dir).build) or {}
-    builds = [recorded.get("commit"), *(r.get("commit") for r in recorded.get("resumed", []))]
     return {
         "domain": config.domain,
         "cell": cell_name(config),
@@ -211,10 +210,10 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
         "commit_source": commit_source,
         #: every build that ran part of it, the start's first (None where a run began
         #: before build.json existed); empty for a run with no build.json
-        "builds": builds if recorded else [],
+        "builds": provenance.per_part(recorded, "commit") if recorded else [],
         #: the platforms (apl.provenance.platform) of those parts, in the same order; None
         #: for a part run before build.json named its platform
-        "platforms": provenance.platforms(recorded) if recorded else [],
+        "platforms": provenance.per_part(recorded, "platform") if recorded else [],
         "source": str(run_dir.resolve()),
         "added": datetime.now().astimezone().isoformat(timespec="seconds"),
     }

@@ -220,7 +220,8 @@ def test_a_resume_on_another_platform_says_so_and_records_both(
     assert "started on platform GenuineIntel/AVX2/Haswell" in caplog.text
     assert "will not equal an uninterrupted run" in caplog.text
     resumed = json.loads(build_json.read_text())
-    assert provenance.platforms(resumed) == ["GenuineIntel/AVX2/Haswell", provenance.platform()]
+    platforms = provenance.per_part(resumed, "platform")
+    assert platforms == ["GenuineIntel/AVX2/Haswell", provenance.platform()]
 
 
 def test_a_restart_drops_the_metrics_line_of_a_run_killed_before_its_checkpoint(
