@@ -300,7 +300,9 @@ def test_warm_start_continues_from_the_previous_weights() -> None:
 def test_members_that_never_train_are_dropped_not_fatal(caplog: pytest.LogCaptureFixture) -> None:
     X, y = _data()
     with caplog.at_level(logging.WARNING):
-        clf = MLPEnsemble(n_members=3, max_iter=50, max_tries=2, fail_loss=-1.0).fit(X, y)
+        clf = MLPEnsemble(
+            n_members=3, max_iter=50, max_tries=2, fail_loss=-1.0, fail_gap=-np.inf
+        ).fit(X, y)
     assert clf.member_proba(X).shape == (1, len(X))  # the best failed member is kept
     assert "failed to train in 2 tries" in caplog.text and "all failed" in caplog.text
     good = MLPEnsemble(n_members=3, max_iter=1000, fail_loss=0.5).fit(X, y)
@@ -316,6 +318,26 @@ def test_failed_members_are_retrained_with_fresh_weights() -> None:
     once = MLPEnsemble(fail_loss=np.inf, max_tries=1, **kw).fit(X, y)
     assert clf.train_loss_.max() <= 0.3 or len(clf.train_loss_) < 10
     assert clf.train_loss_.mean() < once.train_loss_.mean()
+
+
+def test_members_at_the_noise_floor_of_noisy_labels_are_kept(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """A quarter of the labels flipped: no member can get below ``fail_loss`` without
+    memorising (the noise's entropy is 0.56 nats), and each fits about as well as its
+    peers, so none has failed; kept, they learn the rule under the noise. (With the threshold
+    alone, ``fail_gap = -inf``, these members fail and all but one or two are dropped.)"""
+    rng = np.random.default_rng(0)
+    X, X_test = rng.uniform(size=(1000, 2)), rng.uniform(size=(1000, 2))
+    truth = X[:, 0] > X[:, 1]
+    y = np.where(rng.uniform(size=len(X)) < 0.25, ~truth, truth).astype(int)
+    with caplog.at_level(logging.WARNING):
+        clf = MLPEnsemble(n_members=5, max_tries=2, random_state=0).fit(X, y)
+    assert "failed to train" not in caplog.text
+    assert len(clf.train_loss_) == 5
+    assert (clf.train_loss_ > clf.fail_loss).sum() >= 3  # the threshold alone fails these
+    agree = (clf.predict_proba(X_test)[:, 1] > 0.5) == (X_test[:, 0] > X_test[:, 1])
+    assert agree.mean() > 0.9  # a constant guess: 0.5
 
 
 def test_forest_members_are_its_trees(registry: Registry) -> None:

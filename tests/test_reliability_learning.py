@@ -50,7 +50,9 @@ def test_members_that_do_not_converge_are_dropped_and_the_others_kept(
     converged = [i for i in range(6) if losses[i] <= threshold and both_classes[i]]
     assert 0 < len(converged) < 6
     with caplog.at_level(logging.WARNING):
-        ensemble = MLPEnsemble(n_members=6, fail_loss=threshold, random_state=0, **settings)
+        ensemble = MLPEnsemble(
+            n_members=6, fail_loss=threshold, fail_gap=-np.inf, random_state=0, **settings
+        )
         ensemble.fit(X, y)
     assert f"dropped, {len(converged)} of 6 members remain" in caplog.text
     expected = np.concatenate([alone[i].member_proba(X) for i in converged])
@@ -58,9 +60,11 @@ def test_members_that_do_not_converge_are_dropped_and_the_others_kept(
 
 
 def test_a_run_in_which_no_member_ever_converges_goes_on_to_its_end(tmp_path: Path) -> None:
-    """A loss below zero is impossible: every member of every fit fails its two tries."""
+    """A loss below zero is impossible and no peer gap excuses it: every member of every
+    fit fails its two tries."""
     options = (
-        "\n[classifier_options]\nmax_iter = 50\nn_members = 2\nmax_tries = 2\nfail_loss = -1.0\n"
+        "\n[classifier_options]\nmax_iter = 50\nn_members = 2\nmax_tries = 2\n"
+        "fail_loss = -1.0\nfail_gap = -inf\n"
     )
     toml = fast_toml(tmp_path, ensemble=False)
     toml.write_text(toml.read_text() + options)

@@ -117,7 +117,15 @@ _OPTION_TYPES: dict[str, tuple[type, str]] = {
         _INT,
     ),
     **dict.fromkeys(
-        ("learning_rate", "min_improvement", "tol", "fail_loss", "min_scale", "common_per_rare"),
+        (
+            "learning_rate",
+            "min_improvement",
+            "tol",
+            "fail_loss",
+            "fail_gap",
+            "min_scale",
+            "common_per_rare",
+        ),
         _NUMBER,
     ),
 }
@@ -163,10 +171,21 @@ class MLPEnsemble(BinaryClassifier):
       than ``min_improvement`` for ``patience`` steps.
     * ``common_per_rare``, ``bootstrap`` and ``min_scale``: see the module's docstring.
     * ``max_tries``: attempts per member, fresh weights each time, before it is dropped.
-    * ``fail_loss``: a member has failed to train when its final mean loss is NaN or above
-      this (0.5 nats: not clearly better than a coin's ln 2 = 0.69), or when it predicts
-      one class for every example of a two-class training set (dead ReLUs, the usual
-      failure of N(0, 1) weights).
+    * ``fail_loss`` / ``fail_gap``: a member has failed to train when its final mean loss
+      is NaN, when it predicts one class for every example of a two-class training set
+      (dead ReLUs, the usual failure of N(0, 1) weights), or when its loss is above
+      ``fail_loss`` (0.5 nats: not clearly better than a coin's ln 2 = 0.69) *and* more
+      than ``fail_gap`` (0.1 nats) above the ensemble's best member. The gap is there for
+      noisy labels: an expert who flips a fifth of its answers puts the best loss a member
+      can reach without memorising at H(0.2) = 0.500 nats, so the threshold alone failed
+      members that had fitted as well as the data allow (PickPlace1D, label noise 0.2,
+      entropy seed 1: 29 fits from 670 transitions on retried a ``Covers`` member five
+      times and dropped it at losses of 0.501-0.508 while its peers sat at 0.48-0.50).
+      Members of one ensemble see the same data, so the best one measures what the data
+      allow; their bootstrap bags and their memorising still spread them (up to 0.083
+      nats among ten members on 1,000 rows with a quarter of the labels flipped), hence
+      0.1. The rule differs from the threshold's alone only where the best member's loss
+      is above 0.4; ``fail_gap = -inf`` restores the threshold alone.
     * ``batch_rows``: members are trained in batches of about ``batch_rows`` / n members
       (n training rows), which keeps a batch's activations near the CPU cache's size.
       Like every change of batching, it changes the result by rounding (see above).
@@ -195,6 +214,7 @@ class MLPEnsemble(BinaryClassifier):
         tol: float = 0.005,
         max_tries: int = 5,
         fail_loss: float = 0.5,
+        fail_gap: float = 0.1,
         batch_rows: int = 10_000,
         split_rows: int = 200,
         n_jobs: int = 2,
@@ -216,6 +236,7 @@ class MLPEnsemble(BinaryClassifier):
         self.tol = tol
         self.max_tries = max_tries
         self.fail_loss = fail_loss
+        self.fail_gap = fail_gap
         self.batch_rows = batch_rows
         self.split_rows = split_rows
         self.n_jobs = n_jobs
@@ -261,6 +282,9 @@ class MLPEnsemble(BinaryClassifier):
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.common_per_rare is not None and not self.common_per_rare > 0:
             raise ValueError(f"common_per_rare must be > 0 or None, got {self.common_per_rare}")
+        for name in ("fail_loss", "fail_gap"):  # -inf and inf are meaningful; NaN is not
+            if math.isnan(getattr(self, name)):
+                raise ValueError(f"{name} must be a number or -inf/inf, got NaN")
 
     def fit(self, X: ArrayLike, y: ArrayLike) -> MLPEnsemble:
         """Train every member; retry failed ones with fresh weights; drop hopeless ones.
@@ -287,7 +311,8 @@ class MLPEnsemble(BinaryClassifier):
             todo = list(range(self.n_members))
             self.n_iter_ = 0  # Adam steps, retries included (scikit-learn's n_iter_)
             for attempt in range(self.max_tries):
-                params, loss, failed = self._attempt(todo, attempt, rows)
+                kept = np.delete(losses, todo)
+                params, loss, failed = self._attempt(todo, attempt, rows, kept)
                 for j, i in enumerate(todo):
                     if i not in members or not failed[j] or loss[j] < losses[i]:
                         losses[i] = loss[j]
@@ -347,9 +372,10 @@ class MLPEnsemble(BinaryClassifier):
         return True
 
     def _attempt(
-        self, todo: list[int], attempt: int, rows: _Rows
+        self, todo: list[int], attempt: int, rows: _Rows, kept: NDArray[np.float64]
     ) -> tuple[Params, NDArray[np.float64], NDArray[np.bool_]]:
-        """Train fresh weights for members ``todo``, batch by batch; their losses and failures."""
+        """Train fresh weights for members ``todo``, batch by batch; their losses and
+        failures (``kept``: the losses of the members that passed earlier attempts)."""
         seeds = [self.random_state + i + attempt * self.n_members for i in todo]
         Xs, ys, ws = _held_rows(*rows.members(seeds))
 
@@ -370,7 +396,7 @@ class MLPEnsemble(BinaryClassifier):
         stacked = [
             torch.cat(group) for group in zip(*(params for params, _ in trained), strict=True)
         ]
-        return stacked, *self._assess(stacked, Xs, ys, ws)
+        return stacked, *self._assess(stacked, Xs, ys, ws, kept)
 
     def _batches(self, k: int, rows: int) -> list[slice]:
         """The batches of the k members to train, each holding ``rows`` rows: about
@@ -522,9 +548,16 @@ class MLPEnsemble(BinaryClassifier):
         return [p.detach() for p in params], step
 
     def _assess(
-        self, params: Params, X: torch.Tensor, y: torch.Tensor, w: torch.Tensor
+        self,
+        params: Params,
+        X: torch.Tensor,
+        y: torch.Tensor,
+        w: torch.Tensor,
+        kept: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Each member's final loss, and whether it failed to train."""
+        """Each member's final loss, and whether it failed to train (``kept``: the losses
+        of the ensemble's other members, which count among the peers that ``fail_gap``
+        compares with; see the class's docstring)."""
         used = (w > 0).numpy()
         with torch.no_grad():
             losses = self._member_losses(params, X, y, w).double().numpy()
@@ -533,7 +566,9 @@ class MLPEnsemble(BinaryClassifier):
         one_class = ~((predicted & used).any(axis=1) & (~predicted & used).any(axis=1))
         labels = y.numpy() > 0.5
         two_classes = (labels & used).any(axis=1) & (~labels & used).any(axis=1)
-        failed = (losses > self.fail_loss) | (one_class & two_classes)
+        best = np.concatenate([losses, kept if kept is not None else []]).min()
+        high = (losses > self.fail_loss) & (losses > best + self.fail_gap)
+        failed = np.isinf(losses) | high | (one_class & two_classes)
         return losses, failed
 
 
