@@ -4,7 +4,7 @@ Run: ``python bench/refit.py RUN [--option NAME=VALUE ...]``, where RUN is a run
 (``apl learn --out RUN``, or a sweep's ``OUT/DOMAIN/APPROACH/seedS``). For each predicate
 it prints the labels the run had gathered, the share labelled true, the members the
 fitted classifier kept with their training losses (for plugins that record them), and
-the fit's wall seconds.
+the fit's wall seconds; its last line holds the same figures as JSON.
 
 The fits are the run's own: its classifier plugin, its options from ``config.json``
 (``--option`` values, read as TOML values, override them) and each predicate's seed, on
@@ -49,6 +49,7 @@ def main() -> None:
     dataset = checkpoint.load(run.checkpoint, domain).dataset
     factory = classifier_factory(registry, config["classifier"], **options)
     print(f"{args.run}: classifier {config['classifier']}, options {options}")
+    figures: dict[str, dict[str, Any]] = {}
     for pred in dataset.predicates():
         X, y = dataset.xy(pred)
         start = time.perf_counter()
@@ -59,6 +60,13 @@ def main() -> None:
         losses = getattr(plugin, "train_loss_", None)
         kept = "" if losses is None else f", {len(losses)} members, losses {np.round(losses, 3)}"
         print(f"{pred.name}: {len(y)} labels, {y.mean():.3f} true{kept}, {wall:.1f} s")
+        figures[pred.name] = {
+            "labels": len(y),
+            "true": float(y.mean()),
+            "losses": None if losses is None else [float(v) for v in losses],
+            "wall_s": round(wall, 3),
+        }
+    print(json.dumps({"options": options, "predicates": figures}))
 
 
 def _options(pairs: list[str]) -> dict[str, Any]:

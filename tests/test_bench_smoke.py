@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
+from collections import Counter
 from pathlib import Path
 
 import pytest
 
 import apl
+from apl import checkpoint
+from apl.registry import Registry
 
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "full_run.py"
 CLASSIFIERS = BENCH.with_name("classifiers.py")
 EVALUATION = BENCH.with_name("evaluation.py")
+REFIT = BENCH.with_name("refit.py")
 
 
 def test_full_run_smoke_reports_the_time_split() -> None:
@@ -53,3 +58,23 @@ def test_evaluation_benchmark_gives_one_digest_for_one_build(tmp_path: Path) -> 
     figures = json.loads(result.stdout.strip().splitlines()[-1])
     assert isinstance(figures["digest"], str) and len(figures["digest"]) == 64
     assert len(figures["cpu_s"]) == 2 and figures["tasks"] == 5
+
+
+def test_refit_benchmark_refits_the_runs_labels_with_the_options_given(tmp_path: Path) -> None:
+    """It refits each predicate on the checkpoint's labels, and an option given on its
+    command line reaches the classifier: a member count of 3 keeps at most 3 members."""
+    run = tmp_path / "run"
+    apl.learn({"domain": "pickplace1d", "eval_every": 100, "eval_tasks": 1}, out=run, transitions=6)
+    domain = Registry.discover().create("domains", "pickplace1d")
+    dataset = checkpoint.load(run / "checkpoint.json", domain).dataset
+    labels = Counter(example.atom.predicate.name for example in dataset)
+    argv = [str(REFIT), str(run), "--option", "n_members=3", "--option", "fail_gap=-inf"]
+    result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout.strip().splitlines()[-1])
+    assert figures["options"] == {"n_members": 3, "fail_gap": -math.inf}
+    assert {name: f["labels"] for name, f in figures["predicates"].items()} == labels
+    assert all(1 <= len(f["losses"]) <= 3 for f in figures["predicates"].values())
+    bad = subprocess.run([sys.executable, str(REFIT), str(run), "--option", "n_members"],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert bad.returncode != 0 and "NAME=VALUE" in bad.stderr
