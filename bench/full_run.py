@@ -64,7 +64,7 @@ class Timer:
         return timed
 
 
-def _option(text: str) -> tuple[str, Any]:
+def option_pair(text: str) -> tuple[str, Any]:
     """``key=value`` with a JSON value (``warm_start=true``, ``max_iter=1000``)."""
     key, sep, value = text.partition("=")
     if not sep:
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--classifier-option",
-        type=_option,
+        type=option_pair,
         action="append",
         default=[],
         metavar="KEY=VALUE",
@@ -150,7 +150,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument(
         "--set",
-        type=_option,
+        type=option_pair,
         action="append",
         default=[],
         metavar="KEY=VALUE",

@@ -1,17 +1,18 @@
 """Refit a run's predicate classifiers from its checkpoint, with other options if asked.
 
-Run: ``python bench/refit.py RUN [--option NAME=VALUE ...]``, where RUN is a run folder
+Run: ``python bench/refit.py RUN [--option KEY=VALUE ...]``, where RUN is a run folder
 (``apl learn --out RUN``, or a sweep's ``OUT/DOMAIN/APPROACH/seedS``). For each predicate
 it prints the labels the run had gathered, the share labelled true, the members the
 fitted classifier kept with their training losses (for plugins that record them), and
 the fit's wall seconds; its last line holds the same figures as JSON.
 
 The fits are the run's own: its classifier plugin, its options from ``config.json``
-(``--option`` values, read as TOML values, override them) and each predicate's seed, on
-the checkpoint's labelled atoms, so the figures are those of the run's last retraining
-before its checkpoint. It shows what a classifier option does to the fits of a real run,
-without running one: the ensemble's ``fail_gap`` was measured this way on a noisy-expert
-run (docs/architecture.md, "A member has failed when ...").
+(``--option`` values override them; a value is read as JSON, as bench/full_run.py reads
+it, so ``fail_gap=-Infinity``) and each predicate's seed, on the checkpoint's labelled
+atoms, so the figures are those of the run's last retraining before its checkpoint.
+It shows what a classifier option does to the fits of a real run, without running one:
+the ensemble's ``fail_gap`` was measured this way on a noisy-expert run
+(docs/architecture.md, "A member has failed when ...").
 
 A benchmark, not a test: it asserts nothing.
 """
@@ -22,11 +23,11 @@ import argparse
 import json
 import logging
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from full_run import option_pair
 
 from apl import checkpoint
 from apl.learning.classifier import classifier_factory
@@ -38,12 +39,14 @@ from apl.rundir import RunDir
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("run", type=Path)
-    parser.add_argument("--option", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument(
+        "--option", action="append", default=[], type=option_pair, metavar="KEY=VALUE"
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(message)s")
     run = RunDir(args.run)
     config = json.loads(run.config.read_text())
-    options = {**config["classifier_options"], **_options(args.option)}
+    options = {**config["classifier_options"], **dict(args.option)}
     registry = Registry.discover()
     domain = registry.create("domains", config["domain"])
     dataset = checkpoint.load(run.checkpoint, domain).dataset
@@ -67,17 +70,6 @@ def main() -> None:
             "wall_s": round(wall, 3),
         }
     print(json.dumps({"options": options, "predicates": figures}))
-
-
-def _options(pairs: list[str]) -> dict[str, Any]:
-    """NAME=VALUE pairs as options, each VALUE read as TOML reads a value."""
-    options: dict[str, Any] = {}
-    for pair in pairs:
-        name, sep, value = pair.partition("=")
-        if not sep:
-            raise SystemExit(f"--option {pair!r}: write it as NAME=VALUE, e.g. fail_gap=-inf")
-        options[name] = tomllib.loads(f"v = {value}")["v"]
-    return options
 
 
 if __name__ == "__main__":

@@ -68,7 +68,7 @@ def test_refit_benchmark_refits_the_runs_labels_with_the_options_given(tmp_path:
     domain = Registry.discover().create("domains", "pickplace1d")
     dataset = checkpoint.load(run / "checkpoint.json", domain).dataset
     labels = Counter(example.atom.predicate.name for example in dataset)
-    argv = [str(REFIT), str(run), "--option", "n_members=3", "--option", "fail_gap=-inf"]
+    argv = [str(REFIT), str(run), "--option", "n_members=3", "--option", "fail_gap=-Infinity"]
     result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     figures = json.loads(result.stdout.strip().splitlines()[-1])
@@ -77,4 +77,4 @@ def test_refit_benchmark_refits_the_runs_labels_with_the_options_given(tmp_path:
     assert all(1 <= len(f["losses"]) <= 3 for f in figures["predicates"].values())
     bad = subprocess.run([sys.executable, str(REFIT), str(run), "--option", "n_members"],
                          capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert bad.returncode != 0 and "NAME=VALUE" in bad.stderr
+    assert bad.returncode != 0 and "KEY=VALUE" in bad.stderr

@@ -553,7 +553,7 @@ class MLPEnsemble(BinaryClassifier):
         X: torch.Tensor,
         y: torch.Tensor,
         w: torch.Tensor,
-        kept: NDArray[np.float64] | None = None,
+        kept: ArrayLike = (),
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Each member's final loss, and whether it failed to train (``kept``: the losses
         of the ensemble's other members, which count among the peers that ``fail_gap``
@@ -566,7 +566,7 @@ class MLPEnsemble(BinaryClassifier):
         one_class = ~((predicted & used).any(axis=1) & (~predicted & used).any(axis=1))
         labels = y.numpy() > 0.5
         two_classes = (labels & used).any(axis=1) & (~labels & used).any(axis=1)
-        best = np.concatenate([losses, kept if kept is not None else []]).min()
+        best = np.concatenate([losses, kept]).min()
         high = (losses > self.fail_loss) & (losses > best + self.fail_gap)
         failed = np.isinf(losses) | high | (one_class & two_classes)
         return losses, failed
