@@ -78,3 +78,11 @@ def test_refit_benchmark_refits_the_runs_labels_with_the_options_given(tmp_path:
     bad = subprocess.run([sys.executable, str(REFIT), str(run), "--option", "n_members"],
                          capture_output=True, text=True, timeout=300)  # fmt: skip
     assert bad.returncode != 0 and "KEY=VALUE" in bad.stderr
+    first = len(dataset) // 2  # an earlier retraining: the atoms that had arrived by then
+    argv = [str(REFIT), str(run), "--labels", str(first)]
+    result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout.strip().splitlines()[-1])
+    earlier = Counter(example.atom.predicate.name for example in dataset.examples[:first])
+    assert figures["labels"] == first
+    assert {name: f["labels"] for name, f in figures["predicates"].items()} == earlier

@@ -305,6 +305,7 @@ def test_members_that_never_train_are_dropped_not_fatal(caplog: pytest.LogCaptur
         ).fit(X, y)
     assert clf.member_proba(X).shape == (1, len(X))  # the best failed member is kept
     assert "failed to train in 2 tries" in caplog.text and "all failed" in caplog.text
+    assert "loss above fail_loss" in caplog.text  # the warning names the rule that failed them
     good = MLPEnsemble(n_members=3, max_iter=1000, fail_loss=0.5).fit(X, y)
     assert good.member_proba(X).shape == (3, len(X))
 

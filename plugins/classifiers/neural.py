@@ -308,25 +308,28 @@ class MLPEnsemble(BinaryClassifier):
         with single_thread():
             members: dict[int, Params] = {}
             losses = np.full(self.n_members, np.inf)
+            why: dict[int, str] = {}  # the kept attempt's failure, for the warning
             todo = list(range(self.n_members))
             self.n_iter_ = 0  # Adam steps, retries included (scikit-learn's n_iter_)
             for attempt in range(self.max_tries):
                 kept = np.delete(losses, todo)
-                params, loss, failed = self._attempt(todo, attempt, rows, kept)
+                params, loss, failure = self._attempt(todo, attempt, rows, kept)
                 for j, i in enumerate(todo):
-                    if i not in members or not failed[j] or loss[j] < losses[i]:
+                    if i not in members or not failure[j] or loss[j] < losses[i]:
                         losses[i] = loss[j]
+                        why[i] = str(failure[j])
                         members[i] = [p[j : j + 1].detach().clone() for p in params]
-                todo = [i for j, i in enumerate(todo) if failed[j]]
+                todo = [i for j, i in enumerate(todo) if failure[j]]
                 if not todo:
                     break
         keep = [i for i in range(self.n_members) if i not in todo]
         if todo:
             log.warning(
-                "MLP ensemble: member(s) %s failed to train in %d tries (final loss %s); %s",
+                "MLP ensemble: member(s) %s failed to train in %d tries (final loss %s: %s); %s",
                 todo,
                 self.max_tries,
                 np.round(losses[todo], 3).tolist(),
+                "; ".join(sorted({why[i] for i in todo})),
                 f"dropped, {len(keep)} of {self.n_members} members remain"
                 if keep
                 else "all failed: keeping the one with the lowest loss",
@@ -361,8 +364,8 @@ class MLPEnsemble(BinaryClassifier):
             seeds = [self.random_state + i for i in range(weight.shape[0])]
             Xs, ys, ws = _held_rows(*rows.members(seeds))
             params, steps = self._train(start, Xs, ys, ws, self.warm_iter)
-            losses, failed = self._assess(params, Xs, ys, ws)
-        if failed.any():
+            losses, failure = self._assess(params, Xs, ys, ws)
+        if (failure != "").any():
             self.low_, self.scale_ = old
             return False
         self.n_iter_ = steps
@@ -373,9 +376,10 @@ class MLPEnsemble(BinaryClassifier):
 
     def _attempt(
         self, todo: list[int], attempt: int, rows: _Rows, kept: NDArray[np.float64]
-    ) -> tuple[Params, NDArray[np.float64], NDArray[np.bool_]]:
+    ) -> tuple[Params, NDArray[np.float64], NDArray[np.str_]]:
         """Train fresh weights for members ``todo``, batch by batch; their losses and
-        failures (``kept``: the losses of the members that passed earlier attempts)."""
+        why each failed, as :meth:`_assess` gives them (``kept``: the losses of the
+        members that passed earlier attempts)."""
         seeds = [self.random_state + i + attempt * self.n_members for i in todo]
         Xs, ys, ws = _held_rows(*rows.members(seeds))
 
@@ -554,10 +558,11 @@ class MLPEnsemble(BinaryClassifier):
         y: torch.Tensor,
         w: torch.Tensor,
         kept: ArrayLike = (),
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Each member's final loss, and whether it failed to train (``kept``: the losses
-        of the ensemble's other members, which count among the peers that ``fail_gap``
-        compares with; see the class's docstring)."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.str_]]:
+        """Each member's final loss, and why it failed to train, "" where it did not
+        (``kept``: the losses of the ensemble's other members, which count among the peers
+        that ``fail_gap`` compares with; see the class's docstring). The reasons go into
+        the warning about dropped members, so that a log says which rule dropped them."""
         used = (w > 0).numpy()
         with torch.no_grad():
             losses = self._member_losses(params, X, y, w).double().numpy()
@@ -568,8 +573,11 @@ class MLPEnsemble(BinaryClassifier):
         two_classes = (labels & used).any(axis=1) & (~labels & used).any(axis=1)
         best = np.concatenate([losses, kept]).min()
         high = (losses > self.fail_loss) & (losses > best + self.fail_gap)
-        failed = np.isinf(losses) | high | (one_class & two_classes)
-        return losses, failed
+        why = np.full(len(losses), "", dtype=object)
+        why[high] = f"loss above fail_loss and {best:.3f} + fail_gap"
+        why[one_class & two_classes] = "one class predicted on a two-class bag"
+        why[np.isinf(losses)] = "NaN or infinite loss"
+        return losses, why.astype(str)
 
 
 @dataclass(frozen=True)
