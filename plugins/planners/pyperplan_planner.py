@@ -5,6 +5,14 @@ files: pyperplan's parser reads the PDDL strings directly). The search is our ow
 *generator* over pyperplan's grounded task rather than ``pyperplan.search.astar_search``,
 because that stops at the first goal, while the bilevel planner wants several abstract plans
 to try. With ``max_plans=1`` the generator is plain A* with a closed list.
+
+Plans do not depend on the process's hash seed. pyperplan grounds over sets of strings,
+so its operator list comes out in an order that follows ``PYTHONHASHSEED``, and so do
+its states' facts and LM-cut's tie-breaks; A* breaks ties between equally good plans by
+that order. :func:`_canonical` therefore rebuilds each grounded task with its operators
+sorted by name and each fact replaced by its index among the task's facts sorted by name
+(an int hashes to itself), every set built in sorted order; :class:`_LmCut` takes each cut
+in order of operator name, where pyperplan's takes a set of objects hashed by address.
 """
 
 from __future__ import annotations
@@ -18,7 +26,7 @@ from pyperplan.grounding import ground
 from pyperplan.heuristics.lm_cut import LmCutHeuristic
 from pyperplan.pddl.parser import Parser
 from pyperplan.search.searchspace import SearchNode, make_child_node, make_root_node
-from pyperplan.task import Task
+from pyperplan.task import Operator, Task
 
 from apl.planning.clock import Clock
 from apl.planning.planner import PlanResult, PlanStatus, PlanStream, solve_by_streaming
@@ -48,8 +56,8 @@ class _Search:
         self.max_plans = max_plans
         self.clock = clock
         self.max_work = max_work
-        self.heuristic = LmCutHeuristic(task)
-        self.h_cache: dict[frozenset[str], float] = {}
+        self.heuristic = _LmCut(task)
+        self.h_cache: dict[frozenset[int], float] = {}
         self.nodes_expanded = 0
         self.nodes_generated = 0
         self.work = 0
@@ -71,7 +79,7 @@ class _Search:
             return
         ties = itertools.count()
         frontier: list[tuple[float, float, int, SearchNode]] = [(h_root, h_root, 0, root)]
-        expansions: dict[frozenset[str], int] = {}
+        expansions: dict[frozenset[int], int] = {}
         while frontier:
             if self.clock.expired():
                 self.timed_out = True
@@ -102,7 +110,7 @@ class _Search:
                 heapq.heappush(frontier, (child.g + h, h, next(ties), child))
 
 
-def _path_states(node: SearchNode | None) -> set[frozenset[str]]:
+def _path_states(node: SearchNode | None) -> set[frozenset[int]]:
     states = set()
     while node is not None:
         states.add(node.state)
@@ -115,7 +123,62 @@ def _ground(domain: str, problem: str) -> Task:
     parser.domInput = domain
     dom = parser.parse_domain(read_from_file=False)
     parser.probInput = problem
-    return ground(parser.parse_problem(dom, read_from_file=False))
+    return _canonical(ground(parser.parse_problem(dom, read_from_file=False)))
+
+
+def _canonical(task: Task) -> Task:
+    """``task`` with its operators in order of name and each fact an int, its index among
+    the task's facts in order of name; every set is built in that order.
+
+    An int hashes to itself, so a set of facts iterates in an order that depends only on
+    its facts and the order they were added in, whatever the hash seed; so do the states
+    A* reaches from these sets, and LM-cut's lists of facts and operators. Operator names
+    stay the ground actions' names, ``(pick robby b0)``: plans are made of them.
+    """
+    index = {fact: i for i, fact in enumerate(sorted(task.facts))}
+
+    def facts(names: frozenset[str]) -> frozenset[int]:
+        return frozenset(sorted(index[name] for name in names))
+
+    operators = [
+        Operator(op.name, facts(op.preconditions), facts(op.add_effects), facts(op.del_effects))
+        for op in sorted(task.operators, key=lambda op: op.name)
+    ]
+    return Task(
+        task.name, facts(task.facts), facts(task.initial_state), facts(task.goals), operators
+    )
+
+
+class _LmCut(LmCutHeuristic):
+    """pyperplan's LM-cut on a :func:`_canonical` task, with ties broken by name.
+
+    Two changes to pyperplan's: the fact that stands for an empty precondition is an int
+    (-1) as the task's facts are, so that no string's hash orders the start state; and each
+    cut is a list in order of operator name, where pyperplan iterates a set of operator
+    objects, hashed by address, to seed the next cut's hmax propagation (and formats each
+    cut operator for a debug log line on every call, which this skips).
+    """
+
+    always_true = -1
+
+    def __call__(self, node: SearchNode) -> float:
+        state = node.state
+        goal = self.relaxed_facts[self.explicit_goal]
+        self.dead_end = True
+        self.compute_hmax(state, True)
+        if goal.hmax_value == _INF:
+            return _INF
+        value = 0.0
+        while goal.hmax_value != 0:
+            self.goal_plateau.clear()
+            self.compute_goal_plateau(self.explicit_goal)
+            cut = sorted(self.find_cut(state), key=lambda op: op.name)
+            cost = min(op.cost for op in cut)
+            value += cost
+            for op in cut:
+                op.cost -= cost
+            self.compute_hmax_from_last_cut(state, cut)
+        return _INF if self.dead_end else value
 
 
 class PyperplanPlanner:
