@@ -21,14 +21,18 @@ cores, waiting for all of it. :class:`BackgroundMap` is the two together: indepe
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import multiprocessing
 import os
+import select
 import signal
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, Generic, TypeVar
+
+from threadpoolctl import ThreadpoolController
 
 from apl.lifeline import die_with_parent
 
@@ -36,10 +40,30 @@ log = logging.getLogger(__name__)
 
 T = TypeVar("T")
 
+#: how many times as long as this process took for its share of :func:`share` a child may
+#: take for its own, plus :data:`SHARE_GRACE_S`, before it is taken for stuck
+SHARE_FACTOR = 20.0
+SHARE_GRACE_S = 60.0
+#: how often :meth:`BackgroundMap.result` looks at how long each child's job has run
+_POLL_S = 0.5
+
 
 def _same(value: Any) -> Any:
     """No encoding: the result is JSON-able as it is."""
     return value
+
+
+def one_openmp_thread() -> None:
+    """In a child just forked: run every OpenMP library loaded here on one thread.
+
+    An OpenMP thread pool that a parallel region started in the parent does not survive
+    ``fork``: the child inherits the pool's bookkeeping but not its threads, so its next
+    parallel region on more than one thread waits for them forever (scikit-learn's k-NN,
+    whose pairwise reductions run on the libgomp that torch loads). A region on one thread
+    needs no pool. The libraries are looked up afresh, since a plugin may have loaded one
+    after any earlier lookup.
+    """
+    ThreadpoolController().limit(limits=1, user_api="openmp")
 
 
 class BackgroundError(RuntimeError):
@@ -61,6 +85,7 @@ class Background:
         pid = os.fork()
         if pid == 0:  # the child: compute, send, leave without running the parent's cleanup
             die_with_parent(parent)
+            one_openmp_thread()
             os.close(read)
             logging.disable(logging.CRITICAL)  # the parent logs what the result says
             try:
@@ -87,11 +112,23 @@ class Background:
         if self._pid:
             self.cancel()
 
-    def result(self) -> Any:
+    def ready(self, wait_s: float) -> bool:
+        """Whether the result can be collected now, waiting up to ``wait_s`` seconds for
+        the child to send it (or to end)."""
+        if self._pid == 0:
+            return True
+        readable, _, _ = select.select([self._fd], [], [], max(0.0, wait_s))
+        return bool(readable)
+
+    def result(self, limit_s: float | None = None) -> Any:
         """Wait for the child and return what ``compute()`` returned; raises
-        :class:`BackgroundError` if it raised or died."""
+        :class:`BackgroundError` if it raised or died, or if ``limit_s`` seconds passed
+        without a result (the child is then stopped)."""
         if self._pid == 0:
             return self._result
+        if limit_s is not None and not self.ready(limit_s):
+            self.cancel()
+            raise BackgroundError(f"the background process sent no result in {limit_s:g} s")
         with os.fdopen(self._fd, encoding="utf-8") as pipe:
             text = pipe.read()
         _, status = os.waitpid(self._pid, 0)
@@ -117,7 +154,9 @@ def share(
     A child sends ``encode(result)``, which must be JSON-able, and the parent keeps
     ``decode`` of it; the jobs run here keep their results as they are, since only a
     child's result has to cross a pipe. A child that fails (killed, out of memory, an
-    exception) has its jobs computed here afterwards, with a warning. So the results never
+    exception, or still busy :data:`SHARE_FACTOR` times as long as this process took for
+    its own share plus :data:`SHARE_GRACE_S`, when it is stopped) has its jobs computed
+    here afterwards, with a warning. So the results never
     depend on ``n_jobs`` or on whether a fork worked, provided ``decode(encode(r))``
     equals ``r`` (lists, not tuples; floats and ints round-trip exactly).
     """
@@ -125,11 +164,16 @@ def share(
     shares = [range(w, len(jobs), workers) for w in range(workers)]
     children = [Background(_run_share(jobs, part, encode)) for part in shares[1:]]
     results: list[Any] = [None] * len(jobs)
+    start = time.perf_counter()
     for i in shares[0]:
         results[i] = jobs[i]()
+    # a child has as much work as this process had: one that takes many times longer is
+    # stuck (a thread pool that did not survive the fork, a lock held at the fork)
+    deadline = time.perf_counter() + SHARE_FACTOR * (time.perf_counter() - start) + SHARE_GRACE_S
     for part, child in zip(shares[1:], children, strict=True):
         try:
-            values = [decode(value) for value in child.result()]
+            limit = max(0.0, deadline - time.perf_counter())
+            values = [decode(value) for value in child.result(limit)]
         except BackgroundError as err:
             log.warning("a forked worker failed (%s); computing its share here", err)
             values = [jobs[i]() for i in part]
@@ -166,11 +210,13 @@ class BackgroundMap(Generic[T]):
         fork: bool = True,
         encode: Callable[[T], Any] = _same,
         decode: Callable[[Any], T] = _same,
+        job_limit_s: float | None = None,
     ) -> None:
         if n_jobs < 1:
             raise ValueError(f"n_jobs must be at least 1, got {n_jobs}")
         self._decode = decode
         self._count = len(jobs)
+        self._job_limit_s = job_limit_s
         start = time.perf_counter()
         if not (fork and hasattr(os, "fork")):
             self._here: list[T] | None = [job() for job in jobs]
@@ -179,21 +225,27 @@ class BackgroundMap(Generic[T]):
             return
         self._here = None
         self.wall_s = 0.0
-        # a counter in memory the children share: the index of the next job to take
-        taken = multiprocessing.get_context("fork").Value("i", 0)
+        workers = max(1, min(n_jobs, len(jobs)))
+        context = multiprocessing.get_context("fork")
+        # memory the children share: the index of the next job to take, and for each child
+        # the job it works on and when it began it (the monotonic clock is the machine's)
+        taken = context.Value("i", 0)
+        self._job = context.Array("i", [-1] * workers, lock=False)
+        self._began = context.Array("d", [0.0] * workers, lock=False)
 
-        def work() -> dict[str, Any]:
+        def work(w: int) -> dict[str, Any]:
             done: list[list[Any]] = []
             while True:
                 with taken.get_lock():
                     i = taken.value
                     taken.value += 1
                 if i >= len(jobs):
+                    self._job[w] = -1
                     return {"done": done, "wall_s": time.perf_counter() - start}
+                self._began[w], self._job[w] = time.monotonic(), i
                 done.append([i, encode(jobs[i]())])
 
-        workers = max(1, min(n_jobs, len(jobs)))
-        self._children = [Background(work) for _ in range(workers)]
+        self._children = [Background(functools.partial(work, w)) for w in range(workers)]
 
     def cancel(self) -> None:
         """Stop the children that still run, and reap them."""
@@ -202,12 +254,15 @@ class BackgroundMap(Generic[T]):
 
     def result(self) -> list[T]:
         """Wait for every child; each job's result in the jobs' order. Raises
-        :class:`BackgroundError` if a child raised or died (its jobs are then missing)."""
+        :class:`BackgroundError` if a child raised or died (its jobs are then missing), or
+        if one job ran past ``job_limit_s`` seconds (every child is then stopped)."""
         if self._here is not None:
             return self._here
         found: dict[int, Any] = {}
         try:
-            for child in self._children:
+            for w, child in enumerate(self._children):
+                while not child.ready(_POLL_S):
+                    self._check_limit(w)
                 message = child.result()
                 found.update((i, value) for i, value in message["done"])
                 self.wall_s = max(self.wall_s, message["wall_s"])
@@ -218,3 +273,14 @@ class BackgroundMap(Generic[T]):
             raise BackgroundError(f"{missing} of {self._count} jobs came back from no child")
         self._here = [self._decode(found[i]) for i in range(self._count)]
         return self._here
+
+    def _check_limit(self, w: int) -> None:
+        """Raise :class:`BackgroundError` if child ``w``'s job has run past the limit."""
+        if self._job_limit_s is None or self._job[w] < 0:
+            return
+        ran = time.monotonic() - self._began[w]
+        if ran > self._job_limit_s:
+            raise BackgroundError(
+                f"job {self._job[w]} ran {ran:.0f} s in a forked child, past its limit of "
+                f"{self._job_limit_s:g} s; the child was stopped"
+            )

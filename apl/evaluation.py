@@ -20,6 +20,7 @@ from apl.abstraction import Interpretation, goal_holds
 from apl.operators import GroundOperator
 from apl.pddl.writer import pddl_name
 from apl.planning.bilevel import BilevelPlanner, BilevelResult, Simulator
+from apl.planning.clock import WALL_FACTOR
 from apl.structs import Action, Task
 
 
@@ -83,6 +84,18 @@ def action_json(action: Action) -> dict[str, Any]:
 def plan_task(planner: BilevelPlanner, task: Task, index: int, seed: int) -> BilevelResult:
     """Plan for the evaluation task ``index`` exactly as :func:`evaluate` does."""
     return planner.plan(task, np.random.default_rng([seed, index]), name=f"task{index:03d}")
+
+
+def judge_limit_s(timeout: float) -> float:
+    """Wall seconds past which judging one task means the process doing it is stuck.
+
+    Planning a task stops at ``timeout`` CPU seconds, or at :data:`WALL_FACTOR` times that
+    on the wall clock (:mod:`apl.planning.clock`); executing its plan is a few simulator
+    steps. Twice the wall bound, plus a minute, leaves room for a machine busier than
+    that factor; a forked child past it (a lock or thread pool that did not survive the
+    fork) is stopped rather than waited for.
+    """
+    return 2 * WALL_FACTOR * timeout + 60.0
 
 
 def judge(

@@ -44,7 +44,7 @@ from apl.abstraction import all_ground_atoms
 from apl.background import BackgroundError, BackgroundMap
 from apl.config import LearnConfig
 from apl.domain import Domain, split_rng
-from apl.evaluation import TaskOutcome, judge, summarize
+from apl.evaluation import TaskOutcome, judge, judge_limit_s, summarize
 from apl.expert import Expert, OracleExpert, initial_examples
 from apl.explore.effects import effect_queries
 from apl.explore.explorers import Explorer, ExplorerContext
@@ -486,6 +486,7 @@ class Run:
             fork=fork,
             encode=dataclasses.asdict,
             decode=TaskOutcome.from_json,
+            job_limit_s=judge_limit_s(self.config.timeout),
         )
         self._pending = (work, header, self.progress.metrics_lines)
         self.progress.metrics_lines += 1  # the line's place, counted by the next checkpoint

@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from apl import background
 from apl.background import BackgroundError, BackgroundMap, share
 
 
@@ -94,3 +95,46 @@ def test_a_mapped_job_that_fails_fails_the_whole_map() -> None:
 def test_a_map_needs_a_worker() -> None:
     with pytest.raises(ValueError, match="n_jobs must be at least 1"):
         BackgroundMap([lambda: 1], 0)
+
+
+@needs_fork
+def test_a_mapped_job_past_its_limit_is_reported_and_its_children_stopped() -> None:
+    """A child stuck on a job (here: one that sleeps) is not waited for past the job's
+    limit: the map fails naming the job, and no child is left running."""
+    stuck_for = 600.0
+
+    def job(i: int) -> int:
+        if i == 1:
+            time.sleep(stuck_for)
+        return i
+
+    work = BackgroundMap([lambda i=i: job(i) for i in range(4)], 2, job_limit_s=1.0)
+    pids = [child._pid for child in work._children]
+    start = time.monotonic()
+    with pytest.raises(BackgroundError, match=r"job 1 ran \d+ s in a forked child"):
+        work.result()
+    assert time.monotonic() - start < stuck_for / 10
+    for pid in pids:  # reaped: waiting on them again finds no such child
+        with pytest.raises(ChildProcessError):
+            os.waitpid(pid, os.WNOHANG)
+
+
+@needs_fork
+def test_a_shared_job_stuck_in_the_child_is_stopped_and_computed_here(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A child of share() that takes far longer than this process took for its own part
+    is stopped, and its part computed here, so a fit never waits forever."""
+    monkeypatch.setattr(background, "SHARE_GRACE_S", 1.0)
+    parent = os.getpid()
+
+    def hangs_in_a_child() -> str:
+        if os.getpid() != parent:
+            time.sleep(600)
+        return "done here"
+
+    start = time.monotonic()
+    assert share([lambda: "first", hangs_in_a_child], 2) == ["first", "done here"]
+    assert time.monotonic() - start < 60
+    assert "sent no result in" in caplog.text
+

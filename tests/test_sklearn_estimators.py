@@ -205,3 +205,24 @@ def test_apl_learn_runs_with_an_estimator_named_module_colon_class(tmp_path: Pat
     assert done.returncode == 0, done.stderr[-2000:]
     assert json.loads((run / "config.json").read_text())["classifier"] == name
     assert metrics(run)[-1]["transitions"] == 3
+
+
+@pytest.mark.parametrize(
+    ("name", "options"),
+    [
+        ("sklearn.neighbors:KNeighborsClassifier", "n_neighbors = 1\n"),
+        ("sklearn.ensemble:HistGradientBoostingClassifier", "max_iter = 10\n"),
+    ],
+)
+def test_apl_learn_finishes_with_an_estimator_that_uses_openmp(
+    tmp_path: Path, name: str, options: str
+) -> None:
+    """OpenMP estimators (k-NN's pairwise reductions, gradient boosting) run in the loop's
+    forked evaluation children after the loop ran them itself: an OpenMP thread pool does
+    not survive a fork, and a child that waited for it would hang the run."""
+    config = fast_toml(tmp_path, f'classifier = "{name}"\n[classifier_options]\n{options}', False)
+    run = tmp_path / "run"
+    args = ["--transitions", "12", "--tasks", "4", "--eval-every", "3", "--json"]
+    done = apl_here("learn", "--config", config, *args, "--out", run)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert [line["transitions"] for line in metrics(run)][-1] == 12

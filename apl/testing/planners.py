@@ -13,10 +13,12 @@ is public so that other tests (bilevel planning) check their plans the same way.
 from __future__ import annotations
 
 import re
+import resource
 import time
 from collections.abc import Callable
 from numbers import Real
 
+from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import PlanResult, PlanStatus, StreamingPlanner, TaskPlanner
 
 DOMAIN = """(define (domain apl-check)
@@ -55,8 +57,8 @@ MALFORMED = "(define (problem broken) (:domain apl-check) (:objects robby - robo
 
 #: generous for the slowest engine on these tiny tasks (SymK starts in ~0.5 s)
 _TIMEOUT = 30.0
-#: how far past a 1 s timeout a planner may return: process start-up, unified-planning's
-#: ~1 s polling of anytime engines, and a loaded CI machine
+#: how many CPU seconds past a 1 s timeout a planner may use: process start-up, grounding
+#: and unified-planning's ~1 s polling of anytime engines
 _TIMEOUT_SLACK = 4.0
 
 
@@ -235,10 +237,19 @@ class _Checker:
         self.require(bool(result.message), "an ERROR result needs a message saying why")
 
     def timeout(self) -> None:
-        start = time.perf_counter()
+        """Returns near a 1 s timeout, counted as the limit counts: CPU seconds of this
+        process and of the planner processes it waited for (:mod:`apl.planning.clock`), so
+        the check holds on cores other processes keep busy. The wall clock bounds only a
+        planner that blocks: past its own safety net (:data:`WALL_FACTOR` times the limit)."""
+        cpu, wall = _cpu_s(), time.perf_counter()
         result = self.solve(*pigeonhole(10), 1, 1.0)
-        elapsed = time.perf_counter() - start
-        self.require(elapsed <= 1.0 + _TIMEOUT_SLACK, f"took {elapsed:.1f} s with a 1 s timeout")
+        cpu, wall = _cpu_s() - cpu, time.perf_counter() - wall
+        self.require(cpu <= 1.0 + _TIMEOUT_SLACK, f"used {cpu:.1f} CPU s with a 1 s timeout")
+        self.require(
+            wall <= WALL_FACTOR + _TIMEOUT_SLACK,
+            f"took {wall:.1f} s of wall clock with a 1 s timeout (the safety net is "
+            f"{WALL_FACTOR:g} s)",
+        )
         self.require(
             result.status in (PlanStatus.TIMEOUT, PlanStatus.UNSOLVABLE),
             f"a task too big for 1 s gave {result.status.value}: {result.message}",
@@ -268,6 +279,12 @@ class _Checker:
             )
 
 
+def _cpu_s() -> float:
+    """CPU seconds of this process (every thread) and of its children it has waited for."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 def check_planner(planner: TaskPlanner) -> None:
     """Run every sub-check on ``planner``; raise AssertionError naming the first that fails.
 
@@ -275,8 +292,8 @@ def check_planner(planner: TaskPlanner) -> None:
     ``max_plans`` (never more plans than asked, no duplicates), ``multi_plan`` (a multi-plan
     planner gives >1 valid plan, best first), ``unsolvable`` (no plan for a task without
     one), ``bad_input`` (malformed PDDL gives ERROR with a message, not an exception) and
-    ``timeout`` (returns near a 1 s timeout), and for a streaming planner ``stream`` (its
-    stream yields the plans ``solve`` returns, in order). Every result is also checked for types: a
-    PlanStatus, lists of str, numeric metrics.
+    ``timeout`` (returns within a few CPU seconds of a 1 s timeout), and for a streaming
+    planner ``stream`` (its stream yields the plans ``solve`` returns, in order). Every result
+    is also checked for types: a PlanStatus, lists of str, numeric metrics.
     """
     _Checker(planner).run()
