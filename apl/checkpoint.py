@@ -9,7 +9,8 @@ fits before it (:class:`~apl.learning.sampler_learning.SamplerMemory`); with the
 resumed run's retraining reuses exactly the samplers it had. It is written atomically
 after every episode, with the sha256 of its own content (so a flipped byte or a lost key
 is refused, not resumed from) and of the run's config (so a config.json changed since is
-refused too); a checkpoint written before these existed is read without them.
+refused too); a checkpoint without either is refused. The file is read through
+:mod:`apl.runfiles` (a regular file, bounded in size and depth, no NaN).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from apl.domain import Domain
 from apl.io import atomic_write_text
 from apl.learning.dataset import AtomDataset, Transition
 from apl.learning.sampler_learning import SamplerMemory
+from apl.runfiles import RunFileError, read_json
 from apl.structs import Action, GroundAtom, Object, State
 
 VERSION = 1
@@ -62,7 +64,7 @@ class Checkpoint:
     dataset: AtomDataset
     transitions: list[Transition]
     samplers: SamplerMemory = field(default_factory=SamplerMemory)
-    #: :func:`config_digest` of the run's config; None in checkpoints older than it
+    #: :func:`config_digest` of the run's config (None only before it is written)
     config_sha256: str | None = None
 
 
@@ -124,16 +126,51 @@ def dumps(checkpoint: Checkpoint) -> str:
     return json.dumps(data, separators=(",", ":"))
 
 
-def load(path: Path, domain: Domain) -> Checkpoint:
-    """Read a checkpoint written by :func:`save`, checking it against ``domain``."""
+def _read(path: Path) -> dict[str, Any]:
+    """The checkpoint's JSON object, its version checked."""
     try:
-        data = json.loads(path.read_text())
-    except OSError as err:
-        raise CheckpointError(f"{path}: cannot read: {err.strerror}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:  # binary: a pickle, say
-        raise CheckpointError(f"{path}: not a valid checkpoint (not JSON: {err})") from None
+        data = read_json(path)
+    except RunFileError as err:
+        raise CheckpointError(str(err)) from None
     if not isinstance(data, dict) or data.get("version") != VERSION:
         raise CheckpointError(f"{path}: not an apl checkpoint of version {VERSION}")
+    return data
+
+
+def _check_sums(path: Path, data: dict[str, Any], claimed: Any) -> str:
+    """Refuse ``data`` (the checkpoint without its ``sha256``) unless it hashes to
+    ``claimed`` and names its config's digest; returns that digest."""
+    if not isinstance(claimed, str):
+        raise CheckpointError(
+            f"{path}: sha256: missing, so its content cannot be checked; restore it from a "
+            "backup, or start the run again"
+        )
+    if claimed != _sha256(json.dumps(data, separators=(",", ":"))):
+        raise CheckpointError(
+            f"{path}: damaged: its content does not match the sha256 it was written with; "
+            "restore it from a backup, or start the run again"
+        )
+    digest = data.get("config_sha256")
+    if not isinstance(digest, str):
+        raise CheckpointError(f"{path}: config_sha256: missing, so its config cannot be checked")
+    return digest
+
+
+def read_progress(path: Path) -> tuple[Progress, str]:
+    """A checkpoint's counters and its config's digest, each checked (the checksums
+    included), without the domain its states need: what ``apl results add`` reads."""
+    data = _read(path)
+    claimed = data.pop("sha256", None)
+    try:
+        progress = _progress(data.get("progress"))
+    except CheckpointError as err:
+        raise CheckpointError(f"{path}: {err}") from None
+    return progress, _check_sums(path, data, claimed)
+
+
+def load(path: Path, domain: Domain) -> Checkpoint:
+    """Read a checkpoint written by :func:`save`, checking it against ``domain``."""
+    data = _read(path)
     claimed = data.pop("sha256", None)  # the content as written hashes to this
     try:  # fields first, so that a damaged field is named; then the content's hash
         states = [_state(row, domain) for row in data["states"]]
@@ -151,16 +188,11 @@ def load(path: Path, domain: Domain) -> Checkpoint:
         rngs = _rngs(data["rngs"])
         controllers = {c.name: c for c in domain.controllers}
         samplers = SamplerMemory.from_json(data.get("samplers", {}), controllers)
-        config_sha256 = data.get("config_sha256")
     except CheckpointError as err:
         raise CheckpointError(f"{path}: {err}") from None
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError, AttributeError) as err:
         raise CheckpointError(f"{path}: damaged or from another domain: {err}") from None
-    if claimed is not None and claimed != _sha256(json.dumps(data, separators=(",", ":"))):
-        raise CheckpointError(
-            f"{path}: damaged: its content does not match the sha256 it was written with; "
-            "restore it from a backup, or start the run again"
-        )
+    config_sha256 = _check_sums(path, data, claimed)
     return Checkpoint(progress, rngs, dataset, transitions, samplers, config_sha256)
 
 

@@ -20,6 +20,7 @@ from typing import TextIO
 
 import numpy as np
 
+from apl.runfiles import RunFileError, check_regular, jsonl, parse_json
 from apl.structs import GroundAtom, State
 
 ANSWERS_FILE = "human_answers.jsonl"
@@ -46,13 +47,31 @@ class HumanExpert:
         self.stdout = stdout or sys.stdout
         self.path = run_dir / ANSWERS_FILE
         self.known: dict[tuple[str, str], bool | None] = {}
-        if self.path.exists():
-            for line in self.path.read_text().splitlines():
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:  # a line cut short by a kill: asked again
+        if check_regular(self.path):
+            self._read_answers()
+
+    def _read_answers(self) -> None:
+        """The answers on disk; a line that is not JSON (cut short by a kill) is asked
+        again, one that is JSON but not an answer is refused naming the file and line."""
+        for number, line in jsonl(self.path):
+            where = f"{self.path}:{number}"
+            try:
+                row = parse_json(line, where)
+            except RunFileError as err:
+                if ": not valid JSON: " in str(err):
                     continue
-                self.known[(row["state"], row["atom"])] = row["label"]
+                raise
+            if (
+                not isinstance(row, dict)
+                or not isinstance(row.get("state"), str)
+                or not isinstance(row.get("atom"), str)
+                or not isinstance(row.get("label", 0), bool | None)
+            ):
+                raise RunFileError(
+                    f"{where}: not an answer: an object with text 'state' and 'atom' and a "
+                    "'label' of true, false or null"
+                )
+            self.known[(row["state"], row["atom"])] = row["label"]
 
     def answer(self, state: State, query: Sequence[GroundAtom]) -> list[tuple[GroundAtom, bool]]:
         key = state_key(state)

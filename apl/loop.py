@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from apl import checkpoint as ckpt
-from apl import provenance
+from apl import provenance, runfiles
 from apl.abstraction import all_ground_atoms
 from apl.background import BackgroundError, BackgroundMap
 from apl.config import LearnConfig
@@ -55,7 +55,7 @@ from apl.learner import Learner, WorldView, demonstrations, planner_for
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import Transition
 from apl.learning.models import Models
-from apl.pddl.reader import read_domain_file
+from apl.pddl.reader import read_domain, read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
 from apl.registry import KINDS, PluginError, Registry
@@ -195,10 +195,7 @@ def _load_recorded_plugins(config: LearnConfig, registry: Registry, run_dir: Pat
     path = RunDir(run_dir).plugins
     if not path.exists() or all(registry.has(g, n) for g, n in _plugins_named(config)):
         return
-    try:
-        folders = json.loads(path.read_bytes().decode("utf-8"))["folders"]
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise RunError(f"{path}: not a record of plugin folders: {err}") from None
+    folders = runfiles.read_object(path, "plugin folders").get("folders")
     if not isinstance(folders, list) or not all(isinstance(f, str) for f in folders):
         raise RunError(f"{path}: 'folders' must be a list of folder paths")
     for folder in map(Path, folders):
@@ -277,31 +274,13 @@ class Run:
             self._abandon()
             raise
 
-    def _config_digests(self) -> set[str]:
-        """The config digests this run's checkpoint may carry: of the config as this build
-        writes it, and of config.json as it stands. They differ for a run an older build
-        made, whose config.json lacks keys added since (read as their defaults, as
-        :func:`config_changes` counts them); that run is not a changed config."""
-        digests = {ckpt.config_digest(self.config.to_json())}
-        try:
-            stored = json.loads(self.files.config.read_text())
-        except (OSError, ValueError):  # read_config has said what is wrong with it
-            return digests
-        if isinstance(stored, dict):
-            digests.add(ckpt.config_digest(stored))
-        return digests
-
     def load(self) -> None:
         """Load the checkpoint and rebuild the models it implies; writes nothing."""
         path = self.files.checkpoint
         if not path.exists():
             raise RunError(f"{self.dir} has no checkpoint.json; start the run without --resume")
         data = ckpt.load(path, self.parts.domain)
-        if data.config_sha256 not in (None, *self._config_digests()):
-            raise RunError(
-                f"{self.files.config}: not the config {path} was made with (it was "
-                "changed since); restore it, or start a new run with the config you want"
-            )
+        check_config_digest(self.dir, self.config, data.config_sha256)
         self.progress = data.progress
         self._since = time.perf_counter()
         self.rng.bit_generator.state = data.rngs["loop"]
@@ -325,13 +304,13 @@ class Run:
     def resume(self) -> None:
         """Continue from the checkpoint: load it, and drop metrics written after it."""
         self.load()
-        remove_temporaries(self.dir)  # writes the stopped process never finished
         path = self.files.metrics
         lines = _counted_metrics(path, self.progress.metrics_lines)
+        started_on = provenance.start_platform(self.files.build)  # checks build.json
+        remove_temporaries(self.dir)  # writes the stopped process never finished
         if lines:
             self.last_eval = json.loads(lines[-1])
         atomic_write_text(path, "".join(lines))
-        started_on = provenance.start_platform(self.files.build)
         if started_on is not None and started_on != provenance.platform():
             log.warning(
                 "this run started on platform %s and resumes on %s: their BLAS kernels "
@@ -596,40 +575,32 @@ class Run:
         }
 
 
-#: the whole-number fields of a metrics line
-_METRIC_COUNTS = ("episode", "transitions", "query_cost", "effect_check_queries", "labelled_atoms",
-                  "operators", "tasks", "solved", "planning_failures", "execution_failures",
-                  "timeouts")  # fmt: skip
-
-
 def _counted_metrics(path: Path, counted: int) -> list[str]:
     """The first ``counted`` lines of ``path`` (metrics.jsonl), each refused unless it is a
-    JSON object whose counts are whole numbers >= 0; lines after them are not the run's."""
-    raw = path.read_bytes().splitlines(keepends=True) if path.exists() else []
-    if len(raw) < counted:
-        raise RunError(
-            f"{path} has {len(raw)} line(s) but the checkpoint counts {counted}: lines "
-            "were lost; restore the file from a backup, or start the run again"
-        )
+    metrics record (:func:`apl.runfiles.metrics_line`); lines after them are not the run's."""
+    raw = runfiles.read_bytes(path).splitlines(keepends=True) if path.exists() else []
+    check_metrics_count(path, len(raw), counted)
     lines = []
     for number, line in enumerate(raw[:counted], start=1):
-        try:
-            text = line.decode("utf-8")
-            data = json.loads(text)
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise RunError(f"{path}:{number}: not a JSON metrics line: {err}") from None
-        if not isinstance(data, dict):
-            raise RunError(f"{path}:{number}: not a metrics line: not a JSON object")
-        for key in _METRIC_COUNTS:
-            if key in data and (type(data[key]) is not int or data[key] < 0):
-                raise RunError(f"{path}:{number}: {key} must be a whole number >= 0")
-        if not ckpt.are_cost_points(data.get("query_cost_between", [])):
-            raise RunError(
-                f"{path}:{number}: query_cost_between must list [transitions, query cost] "
-                "pairs of whole numbers >= 0"
-            )
+        where = f"{path}:{number}"
+        text = runfiles.decode(line, where, lines=False)
+        runfiles.metrics_line(runfiles.parse_json(text, where), where)
         lines.append(text.rstrip("\r\n") + "\n")  # the next line is written after it
     return lines
+
+
+def check_metrics_count(path: Path, lines: int, counted: int) -> None:
+    """Refuse a metrics.jsonl ``path`` of fewer ``lines`` than its checkpoint counts."""
+    if lines < counted:
+        raise RunError(
+            f"{path} has {lines} line(s) but {RunDir(path.parent).checkpoint} counts "
+            f"{counted}: lines were lost; restore the file from a backup, or start the run again"
+        )
+
+
+def counted_metrics(run_dir: Path, counted: int) -> list[str]:
+    """The metrics lines a run's checkpoint counts, checked (see :meth:`Run.resume`)."""
+    return _counted_metrics(RunDir(run_dir).metrics, counted)
 
 
 @contextmanager
@@ -687,18 +658,54 @@ def open_run(run_dir: Path, registry: Registry, config: LearnConfig | None) -> I
 
 
 def read_config(run_dir: Path) -> LearnConfig:
+    """A run's config.json, read as a LearnConfig; first the run folder's files are checked
+    to be its own regular files (:func:`apl.runfiles.check_folder`), so every command that
+    reads a run refuses a folder, a FIFO or a link in place of one before it reads them."""
     path = RunDir(run_dir).config
-    if not path.exists():
+    if not run_dir.is_dir() or (not path.exists() and not path.is_symlink()):
         raise RunError(f"{run_dir} is not a run directory (no config.json)")
-    try:
-        data = json.loads(path.read_text())
-    except OSError as err:  # a folder, say
-        raise RunError(f"{path}: cannot read it: {err.strerror or err}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:  # binary: a pickle, say
-        raise RunError(f"{path}: not valid JSON: {err}") from None
-    if not isinstance(data, dict):
-        raise RunError(f"{path}: expected a JSON object of settings, got {type(data).__name__}")
+    runfiles.check_folder(run_dir)
+    data = runfiles.read_object(path, "settings")
     return LearnConfig.from_mapping(data, source=str(path))
+
+
+def read_checked(run_dir: Path) -> tuple[LearnConfig, ckpt.Progress | None]:
+    """:func:`read_config`, and where the run has a checkpoint, that checkpoint's counters
+    with its checksums checked and that it was made with this config (what ``apl report``
+    and ``apl pddl --run`` read; a resume loads the whole checkpoint instead)."""
+    config = read_config(run_dir)
+    checkpoint = RunDir(run_dir).checkpoint
+    if not checkpoint.exists() and not checkpoint.is_symlink():
+        return config, None
+    progress, digest = ckpt.read_progress(checkpoint)
+    check_config_digest(run_dir, config, digest)
+    return config, progress
+
+
+def config_digests(run_dir: Path, config: LearnConfig) -> set[str]:
+    """The config digests the checkpoint of the run of ``config`` in ``run_dir`` may
+    carry: of the config as this build writes it, and of config.json as it stands. They
+    differ for a run an older build made, whose config.json lacks keys added since (read
+    as their defaults, as :func:`config_changes` counts them); that run is not a changed
+    config."""
+    digests = {ckpt.config_digest(config.to_json())}
+    try:
+        stored = runfiles.read_json(RunDir(run_dir).config)
+    except runfiles.RunFileError:  # read_config has said what is wrong with it
+        return digests
+    if isinstance(stored, dict):
+        digests.add(ckpt.config_digest(stored))
+    return digests
+
+
+def check_config_digest(run_dir: Path, config: LearnConfig, digest: str | None) -> None:
+    """Refuse a run whose checkpoint was made with another config than its config.json."""
+    if digest not in config_digests(run_dir, config):
+        checkpoint = RunDir(run_dir).checkpoint
+        raise RunError(
+            f"{RunDir(run_dir).config}: not the config {checkpoint} was made with (it was "
+            "changed since); restore it, or start a new run with the config you want"
+        )
 
 
 def config_changes(run_dir: Path, config: LearnConfig) -> list[str]:
@@ -719,7 +726,7 @@ def build_run(run_dir: Path, registry: Registry) -> tuple[LearnConfig, Parts]:
     config = read_config(run_dir)
     try:
         return config, build(config, registry, run_dir)
-    except RunError:  # names its own file
+    except (RunError, runfiles.RunFileError):  # name their own files
         raise
     except (PluginError, ValueError) as err:  # a plugin refusing the options config.json gives
         raise PluginError(f"{run_dir / 'config.json'}: {err}") from None
@@ -757,3 +764,45 @@ def learned_planner(
             models, operators=tuple(op.with_sampler(samplers.get(op.name)) for op in edited)
         )
     return domain, planner_for(parts.learner.world, models, task_planner, config)
+
+
+#: a domain's vocabulary: its types, predicates and controllers
+Vocabulary = tuple[Any, Any, Any]
+
+
+def read_learned_domain(
+    run_dir: Path,
+    config: LearnConfig,
+    registry: Registry,
+    vocabularies: dict[str, Vocabulary] | None = None,
+) -> bytes:
+    """The bytes of the run's learned/domain.pddl, refused in one line naming it unless it
+    is a regular file of UTF-8 text that reads as a PDDL domain over the vocabulary of
+    the run's domain (when ``registry`` has that domain; a drop-in domain not installed
+    here is read as text only). ``vocabularies`` keeps each domain's vocabulary for the
+    next call (a report reads many runs of one domain)."""
+    path = RunDir(run_dir).learned_domain
+    if not path.exists() and not path.is_symlink():
+        raise RunError(f"{path} is missing: {run_dir} is not a learning run that has trained yet")
+    data = runfiles.read_bytes(path)
+    text = runfiles.decode(data, str(path))
+    vocabulary = domain_vocabulary(registry, config.domain, vocabularies)
+    if vocabulary is not None:
+        types, predicates, controllers = vocabulary
+        read_domain(
+            text, types=types, predicates=predicates, controllers=controllers, source=str(path)
+        )
+    return data
+
+
+def domain_vocabulary(
+    registry: Registry, name: str, vocabularies: dict[str, Vocabulary] | None = None
+) -> Vocabulary | None:
+    """The types, predicates and controllers of the domain ``name``; None when
+    ``registry`` has no such domain. ``vocabularies`` keeps them for the next call."""
+    known = {} if vocabularies is None else vocabularies
+    if name not in known and registry.has("domains", name):
+        domain: Domain = registry.create("domains", name)
+        known[name] = (domain.types, domain.predicates, domain.controllers)
+        domain.close()
+    return known.get(name)

@@ -20,7 +20,6 @@ the one an uninterrupted run would have been; its ``build.json`` shows that.
 
 from __future__ import annotations
 
-import json
 import subprocess
 from datetime import datetime
 from functools import cache
@@ -125,10 +124,9 @@ def per_part(recorded: dict[str, Any], key: str) -> list[Any]:
 
 
 def read(path: Path) -> dict[str, Any] | None:
-    """``build.json`` as written, or None when the run has none (a run older than it) or
-    it cannot be read."""
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
+    """``build.json`` as written, or None when the run has none (a run older than it); one
+    that is damaged (not JSON, a field of another type, a folder) is a
+    :class:`~apl.runfiles.RunFileError` naming it, so that a resume never writes over it."""
+    from apl.runfiles import build_record
+
+    return build_record(path)

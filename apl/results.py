@@ -36,11 +36,20 @@ from typing import Any
 
 import numpy as np
 
-from apl import provenance
+from apl import provenance, runfiles
+from apl.checkpoint import CheckpointError, read_progress
 from apl.config import LearnConfig
 from apl.io import atomic_write_json
-from apl.loop import config_changes, read_config
+from apl.loop import (
+    check_config_digest,
+    config_changes,
+    counted_metrics,
+    read_config,
+    read_learned_domain,
+)
+from apl.registry import Registry
 from apl.rundir import RunDir
+from apl.snapshots import read_snapshot
 
 #: the files of a finished run that a results cell keeps (snapshots and summary aside)
 _LAYOUT = RunDir(Path())
@@ -89,26 +98,67 @@ def cell_path(results: Path, config: LearnConfig) -> Path:
 
 
 def missing(run_dir: Path) -> list[str]:
-    """What a finished run has and ``run_dir`` lacks; empty when the run is finished."""
+    """What a finished run has and ``run_dir`` lacks; empty when the run is finished.
+    A file there but damaged is a :class:`~apl.runfiles.RunFileError` naming it."""
     if not run_dir.is_dir():
         return [f"the folder {run_dir}"]
+    runfiles.check_folder(run_dir)
     lacking = [name for name in KEPT if not (run_dir / name).is_file()]
     files = RunDir(run_dir)
     metrics = files.metrics
-    if metrics.is_file() and not metrics.read_text().strip():
-        lacking.append(f"an evaluation in {metrics.name}")
+    if metrics.is_file() and not runfiles.read_bytes(metrics).strip():
+        lacking.append(f"an evaluation in {metrics}")
     checkpoint = files.checkpoint
     if not checkpoint.is_file():
         lacking.append(checkpoint.name)
-    else:
-        try:
-            done = bool(json.loads(checkpoint.read_text())["progress"]["done"])
-        except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError):
-            lacking.append(f"a readable {checkpoint.name}")
-        else:
-            if not done:
-                lacking.append(f"its end ({checkpoint.name} says done: false; resume it)")
+    elif not RunDir(run_dir).done():
+        lacking.append(f"its end ({checkpoint.name} says done: false; resume it)")
     return lacking
+
+
+@dataclass(frozen=True)
+class FinishedRun:
+    """A finished run's files as a results cell keeps them, each read and checked."""
+
+    config: LearnConfig
+    #: KEPT's relative paths -> their bytes (metrics.jsonl: the lines the checkpoint counts)
+    files: dict[str, bytes]
+    metrics: list[dict[str, Any]]
+    #: snapshots/NAME -> the compacted snapshot (main runs only)
+    snapshots: dict[str, bytes]
+
+
+def read_finished(run_dir: Path, registry: Registry | None = None) -> FinishedRun:
+    """The finished run in ``run_dir``, checked as ``apl learn --resume`` checks it: its
+    config.json is the one its checkpoint was made with (both checksums required), the
+    checkpoint says done, metrics.jsonl holds the lines it counts, each a metrics record,
+    learned/domain.pddl reads as a PDDL domain of the run's domain (where ``registry``, by
+    default the installed plugins', has that domain), and no file is a link (a link's
+    target is never copied into the results folder). Reads only."""
+    lacking = missing(run_dir)
+    if lacking:
+        raise ResultsError(f"{run_dir} is not a finished run: it lacks {', '.join(lacking)}")
+    config = read_config(run_dir)
+    layout = RunDir(run_dir)
+    try:
+        progress, digest = read_progress(layout.checkpoint)
+    except CheckpointError as err:
+        raise ResultsError(str(err)) from None
+    check_config_digest(run_dir, config, digest)
+    lines = counted_metrics(run_dir, progress.metrics_lines)
+    if not lines:
+        raise ResultsError(f"{layout.metrics}: no evaluation counted by {layout.checkpoint}")
+    metrics = [json.loads(line) for line in lines]
+    domain_text = read_learned_domain(run_dir, config, registry or Registry.discover())
+    files = {
+        str(_LAYOUT.config): runfiles.read_bytes(layout.config),
+        str(_LAYOUT.metrics): "".join(lines).encode(),
+        str(_LAYOUT.learned_domain): domain_text,
+    }
+    snapshots = {}
+    if cell_name(config) == "main":  # the Covers figure reads main's snapshots only
+        snapshots = {snap.name: compact_snapshot(snap) for snap in layout.snapshot_files()}
+    return FinishedRun(config, files, metrics, snapshots)
 
 
 def check_same(cell: Path, config: LearnConfig) -> bool:
@@ -128,31 +178,33 @@ def check_same(cell: Path, config: LearnConfig) -> bool:
     return True
 
 
-def add(run_dir: Path, results: Path, replace: bool = False) -> Path:
+def add(
+    run_dir: Path, results: Path, replace: bool = False, registry: Registry | None = None
+) -> Path:
     """Copy the finished run in ``run_dir`` into its cell of ``results``; returns the cell.
 
-    Refuses an unfinished run (naming what it lacks) and a cell already there, unless
-    ``replace``.
+    Refuses an unfinished or damaged run (naming what it lacks, or the file and what is
+    wrong: :func:`read_finished`) and a cell already there, unless ``replace``. What is
+    written is what was read and checked, never a file read again.
     """
-    lacking = missing(run_dir)
-    if lacking:
-        raise ResultsError(f"{run_dir} is not a finished run: it lacks {', '.join(lacking)}")
-    config = read_config(run_dir)
+    run = read_finished(run_dir, registry)
+    config = run.config
     cell = cell_path(results, config)
     if cell.exists() and not replace:
         raise ResultsError(f"{cell} already holds this cell; pass --replace to overwrite it")
+    made = summary(run_dir, config, run.metrics)
     cell.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=cell.parent, prefix=f".{cell.name}.", suffix=".tmp"))
     try:
-        for name in KEPT:
+        for name, data in run.files.items():
             (staging / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(run_dir / name, staging / name)
-        if cell_name(config) == "main":  # the Covers figure reads main's snapshots only
+            (staging / name).write_bytes(data)
+        if run.snapshots:
             kept = RunDir(staging).snapshots
-            for snap in RunDir(run_dir).snapshot_files():
-                kept.mkdir(exist_ok=True)
-                (kept / snap.name).write_bytes(compact_snapshot(snap))
-        atomic_write_json(staging / "summary.json", summary(run_dir, config))
+            kept.mkdir()
+            for name, data in run.snapshots.items():
+                (kept / name).write_bytes(data)
+        atomic_write_json(staging / "summary.json", made)
         if cell.exists():
             shutil.rmtree(cell)
         os.replace(staging, cell)
@@ -169,24 +221,27 @@ def compact_snapshot(path: Path) -> bytes:
     and its entropy dropped: it is the binary entropy of the mean, which
     :mod:`apl.report.covers` computes when the file lacks it. About 6 kB instead of 20.
     """
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {key: data[key] for key in data.files if key != "entropy"}
+    arrays: dict[str, Any] = {k: v for k, v in read_snapshot(path).items() if k != "entropy"}
     arrays["mean"] = arrays["mean"].astype(np.float16)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     return buffer.getvalue()
 
 
-def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
+def summary(
+    run_dir: Path, config: LearnConfig, metrics: list[dict[str, Any]] | None = None
+) -> dict[str, Any]:
     """The cell's summary.json: what a reader of the results wants without opening metrics.
 
     ``wall_s`` is the run's elapsed time: the last evaluation's ``elapsed_s`` where the
     loop writes one, else the span of the run's log.txt, else checkpoint.json's time less
     config.json's; ``wall_source`` says which. A resumed run's span includes the time it
     was stopped. ``eval_s`` is the evaluations' time, summed (each line's ``eval_s``, or
-    ``wall_s``, the name the loop gives it today).
+    ``wall_s``, the name the loop gives it today). ``metrics`` are the run's checked
+    metrics lines (read from its metrics.jsonl when not given). The summary names no path
+    of the machine that added it.
     """
-    metrics = RunDir(run_dir).read_metrics()
+    metrics = RunDir(run_dir).read_metrics() if metrics is None else metrics
     final = metrics[-1]
     wall, source = run_wall_s(run_dir, metrics)
     commit, dirty, commit_source = run_build(run_dir)
@@ -214,7 +269,6 @@ def summary(run_dir: Path, config: LearnConfig) -> dict[str, Any]:
         #: the platforms (apl.provenance.platform) of those parts, in the same order; None
         #: for a part run before build.json named its platform
         "platforms": provenance.per_part(recorded, "platform") if recorded else [],
-        "source": str(run_dir.resolve()),
         "added": datetime.now().astimezone().isoformat(timespec="seconds"),
     }
 
@@ -243,8 +297,9 @@ def run_wall_s(run_dir: Path, metrics: list[dict[str, Any]]) -> tuple[float | No
         return float(metrics[-1]["elapsed_s"]), "metrics elapsed_s"
     files = RunDir(run_dir)
     log = files.log
-    if log.is_file():
-        times = [m.group(1) for m in map(_LOG_TIME.match, log.read_text().splitlines()) if m]
+    if runfiles.check_regular(log):
+        text = runfiles.read_bytes(log).decode("utf-8", errors="replace")
+        times = [m.group(1) for m in map(_LOG_TIME.match, text.splitlines()) if m]
         if len(times) >= 2:
             fmt = "%Y-%m-%d %H:%M:%S,%f"
             span = datetime.strptime(times[-1], fmt) - datetime.strptime(times[0], fmt)

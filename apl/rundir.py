@@ -23,7 +23,6 @@ makes a killed run resumable (apl.loop).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -83,13 +82,17 @@ class RunDir:
         return sorted(self.snapshots.glob("*_ep*.npz"))
 
     def read_metrics(self) -> list[dict[str, Any]]:
-        """metrics.jsonl as one dict per evaluation; empty when there is none yet."""
-        if not self.metrics.exists():
-            return []
-        return [json.loads(line) for line in self.metrics.read_text().splitlines() if line.strip()]
+        """metrics.jsonl as one dict per evaluation, each line checked
+        (:func:`apl.runfiles.read_metrics`); empty when there is none yet."""
+        from apl.runfiles import read_metrics  # it names files through this class
+
+        return read_metrics(self.metrics)
 
     def done(self) -> bool | None:
-        """The checkpoint's done flag; None when the folder has no checkpoint."""
+        """The checkpoint's done flag, its checksums checked; None when the folder has no
+        checkpoint."""
         if not self.checkpoint.exists():
             return None
-        return bool(json.loads(self.checkpoint.read_text())["progress"]["done"])
+        from apl.checkpoint import read_progress
+
+        return read_progress(self.checkpoint)[0].done

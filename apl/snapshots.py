@@ -44,6 +44,7 @@ from apl.learning.features import relational_features
 from apl.learning.interpretation import binary_entropy
 from apl.learning.models import Models
 from apl.rundir import RunDir
+from apl.runfiles import RunFileError, read_bytes
 from apl.structs import GroundAtom, Predicate, State
 
 POSE = "pose"
@@ -73,6 +74,41 @@ def save_snapshot(run_dir: Path, episode: int, learner_models: Models, domain: D
         buffer = io.BytesIO()
         np.savez_compressed(buffer, episode=np.array(episode), **arrays)
         atomic_write_bytes(RunDir(run_dir).snapshot(predicate.name, episode), buffer.getvalue())
+
+
+def read_snapshot(path: Path) -> dict[str, np.ndarray]:
+    """A snapshot's arrays, checked: a regular file no larger than its cap
+    (:mod:`apl.runfiles`), an npz numpy reads without pickles, with the arrays the Covers
+    figure draws in their shapes (a results cell's lack ``entropy``); refused in one line
+    naming the file otherwise."""
+    data = read_bytes(path)
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as archive:
+            arrays = {key: archive[key] for key in archive.files}
+    except Exception as err:  # numpy's ValueError, zipfile's BadZipFile, zlib's error, ...
+        raise RunFileError(f"{path}: not a snapshot numpy can read ({err})") from None
+    for key in ("x", "y", "mean", "expert", "points", "labels", "episode", "predicate",
+                "arg_types"):  # fmt: skip
+        if key not in arrays:
+            raise RunFileError(f"{path}: {key}: missing")
+    numeric = ("x", "y", "mean", "expert", "points", "labels", "episode", "entropy")
+    for key in numeric:
+        if key in arrays and (
+            arrays[key].dtype.kind not in "biuf" or not np.isfinite(arrays[key]).all()
+        ):
+            raise RunFileError(f"{path}: {key}: not finite numbers")
+    grid = (arrays["y"].size, arrays["x"].size)
+    shapes = {"mean": grid, "expert": grid, "episode": (), "arg_types": (2,)}
+    if "entropy" in arrays:
+        shapes["entropy"] = grid
+    shapes["points"] = (arrays["labels"].size, 2)
+    shapes["labels"] = (arrays["labels"].size,)
+    for key, shape in shapes.items():
+        if arrays[key].shape != shape:
+            raise RunFileError(f"{path}: {key}: shape {arrays[key].shape}, not {shape}")
+    if arrays["predicate"].dtype.kind != "U" or arrays["arg_types"].dtype.kind != "U":
+        raise RunFileError(f"{path}: predicate, arg_types: not text")
+    return arrays
 
 
 def _grid(predicate: Predicate, models: Models, domain: Domain, resolution: int) -> dict[str, Any]:

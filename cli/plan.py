@@ -15,7 +15,6 @@ from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
-from apl.rundir import RunDir
 from apl.structs import Task
 
 from .app import app
@@ -175,13 +174,13 @@ def pddl(
     """Print a domain's reference operators, or a run's learned ones, as a PDDL domain file."""
     if oracle == (run is not None):
         fail("give exactly one of --oracle (reference operators) or --run RUN (learned ones)")
-    if run is not None:
-        learned = RunDir(run).learned_domain
-        if not learned.is_file():
-            fail(f"{learned} is missing: {run} is not a learning run that has trained yet")
-        typer.echo(learned.read_text(encoding="utf-8"), nl=False)
-        return
     reg = registry(plugins)
+    if run is not None:
+        from apl.loop import read_checked, read_learned_domain
+
+        text = read_learned_domain(run, read_checked(run)[0], reg).decode("utf-8")
+        typer.echo(text, nl=False)
+        return
     dom = make_domain(reg, domain)
     from apl.pddl.writer import domain_pddl
 

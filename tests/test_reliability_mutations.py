@@ -32,6 +32,19 @@ from typing import Any
 import numpy as np
 import pytest
 from reliability_support import apl, apl_here, learn_in_process, one_line_error
+from run_file_damage import (
+    BUILD,
+    CHECKPOINT,
+    COMMANDS,
+    CONFIG,
+    DAMAGES,
+    DOMAIN,
+    METRICS,
+    SNAPSHOT,
+    check_command,
+    copy_run,
+    run_command,
+)
 
 from apl.checkpoint import CheckpointError
 from apl.config import ConfigError
@@ -39,13 +52,14 @@ from apl.domains.pickplace1d import PickPlace1D
 from apl.loop import Run, RunError, build_run
 from apl.pddl.reader import PDDLError, read_domain_file
 from apl.registry import PluginError, Registry
+from apl.runfiles import RunFileError
 
 #: damaged copies per file
 MUTATIONS = {"config.json": 130, "checkpoint.json": 150, "metrics.jsonl": 110, "domain.pddl": 110}
 #: the files a resume reads (the others it neither reads nor needs)
 READ_BACK = ("config.json", "checkpoint.json", "metrics.jsonl")
 #: the errors the ``apl`` command turns into one line and exit code 2
-REFUSALS = (RunError, CheckpointError, ConfigError, PluginError)
+REFUSALS = (RunError, CheckpointError, ConfigError, PluginError, RunFileError)
 
 Rng = np.random.Generator
 
@@ -277,3 +291,61 @@ def test_the_apl_commands_refuse_damaged_copies_in_one_line(
     before = _files(run_dir)
     error = one_line_error(apl("learn", "--resume", run_dir))
     assert str(run_dir / "checkpoint.json") in error and _files(run_dir) == before
+
+
+# --- random damage x the five commands that read run folders ------------------------------
+
+#: random (file, damage, command) draws per run of the test below
+COMMAND_MUTATIONS = 520
+#: the files damaged, each with the byte-level mutators that apply to it
+DAMAGED_FILES = {
+    CONFIG: ("truncate", "overwrite", "retype", "delete"),
+    CHECKPOINT: ("truncate", "overwrite", "retype", "delete"),
+    METRICS: ("truncate", "overwrite", "retype", "delete"),
+    BUILD: ("truncate", "overwrite", "retype", "delete"),
+    DOMAIN: ("truncate", "overwrite"),
+    SNAPSHOT: ("truncate", "overwrite"),
+}
+
+
+@pytest.mark.slow  # 520 commands: about 4 minutes of CPU; CI runs the slow tier too
+def test_random_damage_through_every_command_is_refused_in_one_line_or_harmless(
+    finished_run: Path, tmp_path: Path
+) -> None:
+    """Seeded random damage to one file of a finished run (a byte-level mutation above, or
+    a kind of damage of tests/run_file_damage.py: a folder, a FIFO or a link in its place,
+    deep nesting, NaN, a checksum removed, ...), then one of the five commands that read
+    run folders, in this process: refused with one line naming the file, exit code 2, no
+    file changed and nothing written, or the untouched run's results."""
+    untouched = {}
+    for command in COMMANDS:
+        run = copy_run(finished_run, tmp_path / "untouched" / command.replace(" ", "-") / "run")
+        code, stderr, untouched[command] = run_command(command, run, run.parent / "out")
+        assert code == 0, (command, stderr[-2000:])
+    rng = np.random.default_rng(47)
+    names, commands = list(DAMAGED_FILES), list(COMMANDS)
+    outcomes: dict[str, int] = {}
+    for i in range(COMMAND_MUTATIONS):
+        name = names[int(rng.integers(len(names)))]
+        command = commands[int(rng.integers(len(commands)))]
+        kinds = [*DAMAGED_FILES[name], *(kind for file, kind in DAMAGES if file == name)]
+        kind = kinds[int(rng.integers(len(kinds)))]
+        case = tmp_path / f"c{i}"
+        run = copy_run(finished_run, case / "run")
+        if kind in MUTATORS:
+            original = (run / name).read_bytes()
+            damaged = original
+            while damaged == original:
+                damaged = MUTATORS[kind](Path(name).name, original, rng)
+            (run / name).write_bytes(damaged)
+        else:
+            DAMAGES[(name, kind)](run)
+        where = f"#{i}: {kind} of {name}, {command}"
+        outcome = check_command(
+            command, run, case / "out", run / name, untouched[command], where, kept=name
+        )
+        key = f"{command}: {outcome}"
+        outcomes[key] = outcomes.get(key, 0) + 1
+        shutil.rmtree(case)
+    print(dict(sorted(outcomes.items())))
+    assert sum(outcomes.values()) == COMMAND_MUTATIONS

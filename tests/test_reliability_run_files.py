@@ -18,8 +18,24 @@ from typing import Any
 
 import pytest
 from reliability_support import Result, apl_here, learn_in_process, one_line_error
+from run_file_damage import (
+    ANSWERS,
+    CHECKPOINT,
+    COMMANDS,
+    DAMAGES,
+    DOMAIN,
+    HUMAN_DAMAGES,
+    PLUGINS,
+    as_human_run,
+    check_command,
+    copy_run,
+    reads,
+    run_command,
+)
 
 from apl.checkpoint import config_digest
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -115,8 +131,8 @@ def test_metrics_cut_short_under_an_intact_checkpoint_is_refused(
 
 #: a damaged counted line of metrics.jsonl: (line number, what it becomes, what the error says)
 METRICS_CASES: dict[str, tuple[int, bytes, str]] = {
-    "garbled first line": (1, b'{"episode": 0, "solv', "1: not a JSON metrics line"),
-    "not UTF-8": (2, b'{"episode": 1, "solved": "\xff\xfe"}', "2: not a JSON metrics line"),
+    "garbled first line": (1, b'{"episode": 0, "solv', "1: not valid JSON"),
+    "not UTF-8": (2, b'{"episode": 1, "solved": "\xff\xfe"}', "2: not UTF-8 text"),
     "a number": (1, b"7", "1: not a metrics line: not a JSON object"),
     "negative count": (2, b'{"episode": 1, "solved": -4}', "2: solved must be a whole number"),
 }
@@ -213,3 +229,107 @@ def test_a_config_changed_since_the_checkpoint_is_refused(
     error = one_line_error(_read_back(run, command))
     assert f"{config}: not the config" in error, error
     assert (run / "metrics.jsonl").read_bytes() == before
+
+
+# --- every kind of damage x every command that reads run files ------------------------------
+
+#: (file, damage, command) that a command reads and finds harmless: plugins.json is read
+#: only when a plugin the config names is not installed, so its content is never looked at
+#: here; a checkpoint counting more metrics lines than there are, its checksum made to
+#: match, is a valid checkpoint to the commands that do not read metrics.jsonl; and
+HARMLESS = {
+    *((PLUGINS, "nested 100,000 deep", command) for command in COMMANDS),
+    (CHECKPOINT, "more lines counted than written", "plan --run"),
+    (CHECKPOINT, "more lines counted than written", "pddl --run"),
+    # the report reads a learned domain's predicates only, which a cut half-way keeps
+    (DOMAIN, "truncated", "report"),
+}
+
+
+@pytest.fixture(scope="module")
+def untouched_results(finished_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """What each command gives on an undamaged copy of the finished run."""
+    found = {}
+    for command in COMMANDS:
+        run = copy_run(finished_run, tmp_path_factory.mktemp("untouched") / "run")
+        code, stderr, results = run_command(command, run, run.parent / "out")
+        assert code == 0, (command, stderr[-2000:])
+        found[command] = results
+    return found
+
+
+@pytest.mark.parametrize(("name", "kind"), list(DAMAGES), ids=[f"{n}: {k}" for n, k in DAMAGES])
+def test_every_damage_is_refused_in_one_line_by_every_command_that_meets_it(
+    finished_run: Path, untouched_results: Any, tmp_path: Path, name: str, kind: str
+) -> None:
+    """Each kind of damage to each file, through each of the five commands that read run
+    folders and meet that file (it reads it, or the damage is to the folder's layout,
+    which every command checks): one ``apl: error:`` line naming the file, exit code 2,
+    no file changed and nothing written; harmless damage gives the untouched results."""
+    met = [c for c in COMMANDS if reads(c, name, kind)]
+    assert met
+    for command in met:
+        run = copy_run(finished_run, tmp_path / command.replace(" ", "-") / "run")
+        DAMAGES[(name, kind)](run)
+        where = f"{kind} of {name}"
+        outcome = check_command(
+            command, run, run.parent / "out", run / name, untouched_results[command], where
+        )
+        wanted = "equal" if (name, kind, command) in HARMLESS else "refused"
+        assert outcome == wanted, f"{where}: {command} {outcome}"
+
+
+@pytest.mark.parametrize("kind", list(HUMAN_DAMAGES))
+def test_damaged_human_answers_are_refused_in_one_line(
+    finished_run: Path, tmp_path: Path, kind: str
+) -> None:
+    """human_answers.jsonl, which a run whose expert is a person reads when it is built
+    (``--resume`` and ``plan --run``), holding a line that is JSON but not an answer."""
+    for command in ("resume", "plan --run"):
+        run = copy_run(finished_run, tmp_path / command.replace(" ", "-") / "run")
+        as_human_run(run)
+        with (run / ANSWERS).open("ab") as handle:
+            handle.write(HUMAN_DAMAGES[kind])
+        code, stderr, _ = run_command(command, run, run.parent / "out")
+        error = one_line_error(Result(code, "", stderr))
+        assert f"{run / ANSWERS}:2: " in error, error
+
+
+def test_a_human_run_with_good_answers_reads_them(finished_run: Path, tmp_path: Path) -> None:
+    """The human-expert copy those damages are made in is itself read (so that what
+    refuses them is the damage), and a last line cut short by a kill is asked again."""
+    run = copy_run(finished_run, tmp_path / "run")
+    as_human_run(run)
+    with (run / ANSWERS).open("ab") as handle:
+        handle.write(b'{"state": "ab", "atom": "Cov')
+    code, stderr, _ = run_command("plan --run", run, tmp_path / "out")
+    assert code == 0, stderr[-2000:]
+
+
+def test_results_add_refuses_a_link_to_a_copy_of_the_domain(
+    finished_run: Path, tmp_path: Path
+) -> None:
+    """A learned/domain.pddl that is a link is refused even when its target is a valid
+    domain: results add copies only the run's own files, never a link's target."""
+    run = copy_run(finished_run, tmp_path / "run")
+    DAMAGES[(DOMAIN, "a link to a copy of itself")](run)
+    error = one_line_error(apl_here("results", "add", run, "--results", tmp_path / "results"))
+    assert f"{run / DOMAIN}: is a symbolic link" in error, error
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").rglob("*.pddl"))
+
+
+def test_the_summary_names_no_path_of_the_machine(finished_run: Path, tmp_path: Path) -> None:
+    """summary.json holds no absolute path (it used to hold the run folder's as
+    ``source``); the committed cells that still have one read as before."""
+    run = copy_run(finished_run, tmp_path / "run")
+    assert apl_here("results", "add", run, "--results", tmp_path / "results").returncode == 0
+    (summary,) = (tmp_path / "results").rglob("summary.json")
+    text = summary.read_text()
+    assert str(tmp_path) not in text and "source" not in json.loads(text), text
+    committed = ROOT / "results" / "pickplace1d" / "main" / "seed0"
+    assert "source" in json.loads((committed / "summary.json").read_text())
+    cell = Path(shutil.copytree(committed, tmp_path / "cells" / "pickplace1d" / "main" / "seed0"))
+    done = apl_here("report", cell, "--out", tmp_path / "report")
+    assert done.returncode == 0, done.stderr[-2000:]
+    listed = apl_here("results", "list", "--results", ROOT / "results")
+    assert listed.returncode == 0 and "pickplace1d/main/seed0  1000 transitions" in listed.stdout

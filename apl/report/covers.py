@@ -25,6 +25,7 @@ from matplotlib.lines import Line2D
 from apl.learning.interpretation import binary_entropy
 from apl.report.runs import RunData
 from apl.rundir import RunDir
+from apl.snapshots import read_snapshot
 
 POSITIVE, NEGATIVE = "#2ca02c", "#d62728"
 
@@ -48,8 +49,7 @@ def pick(files: Sequence[Path], k: int = 4) -> list[Path]:
 def load(path: Path) -> dict[str, Any]:
     """A snapshot's arrays; ``mean`` as float64, and ``entropy`` computed from it where the
     file has none (a results cell's snapshots: :func:`apl.results.compact_snapshot`)."""
-    with np.load(path, allow_pickle=False) as data:
-        snap = {key: data[key] for key in data.files}
+    snap: dict[str, Any] = read_snapshot(path)
     snap["mean"] = snap["mean"].astype(np.float64)
     if "entropy" not in snap:
         snap["entropy"] = binary_entropy(snap["mean"])

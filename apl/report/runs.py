@@ -11,6 +11,7 @@ of the condition: runs that differ only in those are averaged together.
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -20,8 +21,11 @@ from typing import Any
 import numpy as np
 
 from apl.config import APPROACHES, LearnConfig
-from apl.loop import read_config
+from apl.loop import Vocabulary, check_metrics_count, domain_vocabulary, read_checked
+from apl.registry import Registry
 from apl.rundir import RunDir
+from apl.runfiles import RunFileError, check_folder, check_regular, read_text
+from apl.snapshots import read_snapshot
 
 _PREDICATE_LINE = re.compile(r"^\s*\(([A-Za-z][A-Za-z0-9_]*)[\s)]")
 
@@ -60,9 +64,7 @@ class RunData:
     def predicates(self) -> list[str]:
         """The domain's predicates, from the learned PDDL domain the run wrote."""
         path = RunDir(self.path).learned_domain
-        text = path.read_text() if path.exists() else ""
-        block = text.partition("(:predicates")[2].partition("\n  )")[0]
-        found = [m.group(1) for m in map(_PREDICATE_LINE.match, block.splitlines()) if m]
+        found = declared_predicates(read_text(path)) if check_regular(path) else []
         return found or sorted(self.final["queries_per_predicate"])
 
 
@@ -98,19 +100,65 @@ def find_runs(paths: Iterable[Path]) -> list[Path]:
             raise FileNotFoundError(f"{root} does not exist")
         name = RunDir(root).metrics.name
         for metrics in [root / name, *root.rglob(name)]:
-            if metrics.is_file() and RunDir(metrics.parent).config.is_file():
+            config = RunDir(metrics.parent).config
+            if os.path.lexists(metrics) and os.path.lexists(config):
+                check_folder(metrics.parent)  # a folder or link in place of a run's file
                 found.add(metrics.parent.resolve())
     return sorted(found)
 
 
-def load_run(path: Path) -> RunData | None:
-    """The run in ``path``; None when it has no evaluation yet."""
-    metrics = tuple(RunDir(path).read_metrics())
+def load_run(
+    path: Path, registry: Registry | None = None, vocabularies: dict[str, Vocabulary] | None = None
+) -> RunData | None:
+    """The run in ``path``; None when it has no evaluation yet. Every file of it that the
+    report reads is checked first (:mod:`apl.runfiles`; the checkpoint's checksums and
+    config digest, the predicates learned/domain.pddl declares as the domain's, where
+    ``registry`` has the domain, and each snapshot), so a damaged one is refused in one
+    line before anything is written."""
+    config, progress = read_checked(path)
+    files = RunDir(path)
+    metrics = tuple(files.read_metrics())
+    if progress is not None:
+        check_metrics_count(files.metrics, len(metrics), progress.metrics_lines)
     if not metrics:
         return None
-    return RunData(path, read_config(path), metrics)
+    if files.learned_domain.exists() or files.learned_domain.is_symlink():
+        _check_predicates(files.learned_domain, config, registry, vocabularies)
+    for snapshot in files.snapshot_files():
+        read_snapshot(snapshot)
+    return RunData(path, config, metrics)
+
+
+def declared_predicates(text: str) -> list[str]:
+    """The predicate names a PDDL domain's ``(:predicates ...)`` block declares."""
+    block = text.partition("(:predicates")[2].partition("\n  )")[0]
+    return [m.group(1) for m in map(_PREDICATE_LINE.match, block.splitlines()) if m]
+
+
+def _check_predicates(
+    path: Path,
+    config: LearnConfig,
+    registry: Registry | None,
+    vocabularies: dict[str, Vocabulary] | None,
+) -> None:
+    """Refuse a learned domain.pddl that is not UTF-8 text declaring predicates of the
+    run's domain (where ``registry`` has it): what the report reads of it."""
+    found = declared_predicates(read_text(path))
+    if not found:
+        raise RunFileError(f"{path}: declares no predicates (no (:predicates ...) block)")
+    vocabulary = domain_vocabulary(registry or Registry.discover(), config.domain, vocabularies)
+    if vocabulary is not None:
+        known = [p.name for p in vocabulary[1]]
+        unknown = [name for name in found if name not in known]
+        if unknown:
+            raise RunFileError(
+                f"{path}: predicate {unknown[0]} is not one of {config.domain}'s "
+                f"({', '.join(known)})"
+            )
 
 
 def load_runs(paths: Sequence[Path]) -> list[RunData]:
-    runs = [load_run(p) for p in find_runs(paths)]
+    registry = Registry.discover()
+    vocabularies: dict[str, Vocabulary] = {}
+    runs = [load_run(p, registry, vocabularies) for p in find_runs(paths)]
     return [r for r in runs if r is not None]

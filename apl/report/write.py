@@ -27,7 +27,6 @@ summary.md opens with the paper's claims, each with a verdict computed from the 
 from __future__ import annotations
 
 import csv
-import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +38,7 @@ from apl.report import claims, covers, plots, tables
 from apl.report.curves import Curve, curve, step_values, t_interval, write_csv
 from apl.report.runs import RunData, condition_order, load_runs
 from apl.results import eval_seconds
+from apl.runfiles import check_regular, read_object, seconds
 
 #: the paper's order of domains; others follow alphabetically
 DOMAIN_ORDER = ("pickplace1d", "two_rooms", "blocks")
@@ -366,10 +366,11 @@ def _num(value: float) -> str:
 def _cell_summary(run: RunData) -> dict[str, Any]:
     """A results cell's summary.json (:mod:`apl.results`); empty for a plain run folder."""
     path = run.path / "summary.json"
-    try:
-        data: dict[str, Any] = json.loads(path.read_text()) if path.is_file() else {}
-    except (json.JSONDecodeError, UnicodeDecodeError):
+    if not check_regular(path):
         return {}
+    data = read_object(path, "a results cell's summary")
+    if data.get("wall_s") is not None:
+        seconds(data["wall_s"], str(path), "wall_s")
     return data
 
 
