@@ -182,9 +182,7 @@ parts.domain.close()
 
 
 def run_alone(config: LearnConfig, run_dir: Path) -> None:
-    """The run alone, in a fresh interpreter under PYTHONHASHSEED=0 (tests/conftest.py), as
-    the sweep's workers run: pytest's own process hashes strings with a random seed, which
-    orders pyperplan's ground actions and so its choice among equal plans (apl.cli.entry)."""
+    """The run alone, without Dask, in a fresh interpreter as a sweep's worker is one."""
     script = [sys.executable, "-c", _ALONE, json.dumps(config.to_json()), str(run_dir)]
     subprocess.run(script, check=True)
 
