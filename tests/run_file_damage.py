@@ -445,18 +445,28 @@ def run_command(command: str, run: Path, out: Path) -> tuple[int, str, Any]:
     return done.returncode, done.stderr, results
 
 
+#: the fields of a cell's summary.json that repeat the run's build.json
+_BUILD_FIELDS = ("commit", "commit_dirty", "commit_source", "builds", "platforms")
+
+
 def _comparable(command: str, results: Any, kept: str | None) -> Any:
     """``results`` without what the damaged file ``kept`` passes through as it is: the
-    file itself (results add copies it, pddl --run prints it), and for metrics.jsonl,
-    which no checksum covers, what is read from its lines (a digit changed in a line that
-    stays a metrics record is that run's record, the summary and report repeat it)."""
+    file itself (results add copies it, pddl --run prints it), and for metrics.jsonl and
+    build.json, which no checksum covers, what is read from them (a digit changed in a
+    line that stays a metrics record is that run's record, the summary and report repeat
+    it; a build record without its platform is one from before platforms)."""
     if kept is None:
         return results
     if command == "pddl --run" and kept == DOMAIN:
         return None
     if command == "results add" and isinstance(results, dict):
         dropped = {kept, "summary.json"} if kept == METRICS else {kept}
-        return {k: v for k, v in results.items() if k not in dropped}
+        found = {k: v for k, v in results.items() if k not in dropped}
+        if kept == BUILD and isinstance(found.get("summary.json"), dict):  # its record, as is
+            found["summary.json"] = {
+                k: v for k, v in found["summary.json"].items() if k not in _BUILD_FIELDS
+            }
+        return found
     if kept == METRICS and command in ("resume", "report"):
         return None
     return results
@@ -490,7 +500,7 @@ def check_command(
     )
     assert str(damaged) in lines[0], (where, lines[0])
     after = _tree(run)
-    for name in (LOCK, "log.txt"):  # a refused resume still writes these (issue 47 item 10)
+    for name in (LOCK, "log.txt"):  # the lock's and log's own checks: test_reliability_ownership
         if isinstance(before.get(name, b""), bytes) and isinstance(after.get(name, b""), bytes):
             before.pop(name, None)
             after.pop(name, None)
