@@ -46,6 +46,7 @@ def learn(
     out: PathLike,
     resume: bool = False,
     plugins: Sequence[PathLike] = (),
+    trust_run: bool = False,
     on_progress: Callable[[dict[str, Any]], None] | None = None,
     **keys: Any,
 ) -> dict[str, Any]:
@@ -54,7 +55,8 @@ def learn(
     ``config`` is a :class:`~apl.config.LearnConfig`, a mapping of its keys, or a TOML
     file of them; ``keys`` override single keys (``transitions=30``). With ``resume``,
     continue the stopped run in ``out`` as its config.json says (give no config then).
-    ``plugins`` are drop-in plugin folders (``--plugins``); ``on_progress`` is called with
+    ``plugins`` are drop-in plugin folders (``--plugins``); ``trust_run`` lets a resumed
+    run's config.json name code of its own (``--trust-run``); ``on_progress`` is called with
     the run's summary after each episode. Returns the final summary (``apl learn --json``):
     run, domain, approach, episode, transitions, query_cost, solved, tasks, done.
     """
@@ -68,7 +70,7 @@ def learn(
         cfg = None
     else:
         cfg = _config(config, keys)
-    with open_run(Path(out), registry, cfg) as run:
+    with open_run(Path(out), registry, cfg, trust=trust_run) as run:
         run.explore(on_progress)
     return run.summary()
 
@@ -181,6 +183,7 @@ def load_run(
     bilevel: BilevelConfig | None = None,
     domain_file: PathLike | None = None,
     plugins: Sequence[PathLike] = (),
+    trust_run: bool = False,
 ) -> LearnedRun:
     """A run's learned models, rebuilt deterministically from its checkpoint (nothing is
     unpickled), as ``apl plan --run`` rebuilds them; the same defaults: the ``portfolio``
@@ -189,7 +192,9 @@ def load_run(
     ``planner`` is a planner plugin's name or a :class:`~apl.planning.planner.TaskPlanner`
     (e.g. a configured ``command`` planner); with ``domain_file``, the operators come from
     that (edited) PDDL file, as with ``apl plan --domain-file``; ``plugins`` are the
-    drop-in folders the run's plugins came from, if they moved.
+    drop-in folders the run's plugins came from; ``trust_run`` lets the run's config.json
+    name code of its own (its recorded plugin folders, a classifier module outside
+    scikit-learn), as ``--trust-run`` does.
     """
     run_dir = Path(path)
     registry = Registry.discover(plugins)
@@ -200,5 +205,6 @@ def load_run(
         task_planner,
         bilevel or BilevelConfig(),
         None if domain_file is None else Path(domain_file),
+        trust=trust_run,
     )
     return LearnedRun(run_dir, read_config(run_dir), domain, bilevel_planner)

@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from apl.inputs import InputError, read_input
 from apl.io import FOLDER_NAME_RULE, is_folder_name
 
 #: approach -> (explorer, query policy); "no-explore" learns from the initial data only
@@ -62,6 +63,16 @@ class ConfigError(ValueError):
     """A configuration key or value that cannot be used; the message says how to fix it."""
 
 
+def _check_counts(config: LearnConfig) -> None:
+    """Refuse a count so large that the run would never get going or never end."""
+    for name, value in ((f.name, getattr(config, f.name)) for f in fields(config)):
+        if not isinstance(value, int) or isinstance(value, bool):
+            continue
+        cap = MAX_TASKS if name in ("eval_tasks", "demos") else MAX_COUNT
+        if name != "seed" and value > cap:
+            raise ConfigError(f"{name} must be at most {cap:,}, got {value:,}")
+
+
 def check_alpha(alpha: float) -> float:
     """The query threshold α, in nats. An atom's entropy lies in [0, ln 2], so α must lie
     in (0, ln 2]; the config and the query policies built without one both check it here."""
@@ -81,6 +92,13 @@ def check_probability(name: str, value: float) -> float:
 #: the longest time limit a config may set (a year): the operating system's interval timer,
 #: which enforces ``fit_timeout``, refuses values past about 1e10 s
 MAX_SECONDS = 365 * 24 * 3600.0
+#: the most tasks of one stream a config or command may ask for (evaluation tasks,
+#: demonstrations, a task's index): the paper's are 50, and sampling them is the work of
+#: seconds to a minute (Blocks builds a PyBullet scene for each)
+MAX_TASKS = 1000
+#: the largest value any other count may take (transitions, samples, iterations): past
+#: it a run would not end in a lifetime, so a value that large is a typo
+MAX_COUNT = 10**7
 
 
 @dataclass(frozen=True)
@@ -165,6 +183,7 @@ class LearnConfig:
                      "sampler_restarts", "eval_workers"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        _check_counts(self)
         check_alpha(self.alpha)
         for name in ("random_query_p", "label_noise"):
             check_probability(name, getattr(self, name))
@@ -259,9 +278,11 @@ class LearnConfig:
     @classmethod
     def from_toml(cls, path: Path) -> LearnConfig:
         try:
-            data = tomllib.loads(path.read_bytes().decode("utf-8"))
-        except OSError as err:
-            raise ConfigError(f"{path}: cannot read: {err.strerror}") from None
+            data = tomllib.loads(read_input(path).decode("utf-8"))
+        except InputError as err:
+            raise ConfigError(f"{path}: {err}") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: not a config: its values nest too deep") from None
         except UnicodeDecodeError as err:  # a binary file, say
             line = err.object[: err.start].count(b"\n") + 1
             raise ConfigError(f"{path}:{line}: not TOML: not UTF-8 text ({err.reason})") from None

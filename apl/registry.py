@@ -33,12 +33,13 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, redirect_stdout
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
 from apl.io import FOLDER_NAME_RULE, is_folder_name
+from apl.timelimit import time_limit
 
 GROUPS = ("planners", "classifiers", "domains", "explorers", "query_policies")
 #: what one plugin of each group is called in messages ("unknown query policy 'x'")
@@ -97,6 +98,9 @@ PREFIXES: dict[str, dict[str, str]] = {
 FALLBACK_PREFIX: dict[str, str] = {"classifiers": "sklearn"}
 
 T = TypeVar("T")
+
+#: seconds a drop-in plugin file's import may take before it is stopped as broken
+IMPORT_LIMIT_S = 60.0
 
 
 class PluginError(Exception):
@@ -222,7 +226,8 @@ class Registry:
         for path in sorted(directory.glob("*.py")):
             mod_name = f"apl_dropin_{path.stem}"
             try:
-                module = _contained(functools.partial(_exec_file, mod_name, path))
+                with _guarded_import():
+                    module = _contained(functools.partial(_exec_file, mod_name, path))
             except _ImportFailed as err:  # a broken plugin file is reported, not hidden
                 sys.modules.pop(mod_name, None)
                 self.broken[f"file {path}"] = f"failed to import: {err}"
@@ -253,6 +258,15 @@ class Registry:
         ):
             return f"{fallback}:{name}"
         return name
+
+    def module_named(self, group: str, name: str) -> str | None:
+        """The module a prefixed name such as ``sklearn:pkg.mod:Class`` (or ``pkg.mod:Class``,
+        its fallback spelling) has apl import, or None for any other name."""
+        prefix, sep, rest = self._prefixed(group, name).partition(":")
+        if not sep or prefix != FALLBACK_PREFIX.get(group) or not rest:
+            return None
+        module, colon, _ = rest.partition(":")
+        return module if colon else rest.rpartition(".")[0] or rest
 
     def load(self, group: str, name: str) -> Any:
         """The class or factory registered as ``name``; a clear PluginError otherwise."""
@@ -305,6 +319,25 @@ class Registry:
             except PluginError as err:
                 report[name] = str(err)
         return report
+
+
+@contextmanager
+def _guarded_import() -> Iterator[None]:
+    """While a drop-in file is imported: what it prints goes to stderr (stdout is a
+    command's answer, ``--json`` included), ``os._exit`` raises instead of ending apl
+    without a word, and an import that runs past :data:`IMPORT_LIMIT_S` is interrupted.
+    Each of these is the file's fault, which :func:`_contained` then reports."""
+
+    def no_exit(code: int) -> None:
+        raise SystemExit(f"os._exit({code}) called while importing")
+
+    real_exit = os._exit
+    os._exit = no_exit  # type: ignore[assignment]
+    try:
+        with redirect_stdout(sys.stderr), time_limit(IMPORT_LIMIT_S):
+            yield
+    finally:
+        os._exit = real_exit
 
 
 def _exec_file(mod_name: str, path: Path) -> Any:

@@ -56,7 +56,8 @@ def limit(path: Path) -> int:
     return LIMITS.get(path.name, LIMITS.get(path.suffix, DEFAULT_LIMIT))
 
 
-def _describe(mode: int) -> str:
+def describe_mode(mode: int) -> str:
+    """What a file of ``mode`` is, for a message: "a folder", "a FIFO", "a device", ..."""
     if stat.S_ISDIR(mode):
         return "a folder"
     if stat.S_ISLNK(mode):
@@ -78,7 +79,7 @@ def check_regular(path: Path) -> bool:
         raise RunFileError(f"{path}: cannot read: {err.strerror or err}") from None
     if not stat.S_ISREG(mode):
         raise RunFileError(
-            f"{path}: is {_describe(mode)}, not a file; a run folder's files are its own "
+            f"{path}: is {describe_mode(mode)}, not a file; a run folder's files are its own "
             "regular files"
         )
     return True
@@ -98,7 +99,7 @@ def read_bytes(path: Path, cap: int | None = None) -> bytes:
     with os.fdopen(fd, "rb") as handle:
         info = os.fstat(handle.fileno())
         if not stat.S_ISREG(info.st_mode):
-            raise RunFileError(f"{path}: is {_describe(info.st_mode)}, not a file")
+            raise RunFileError(f"{path}: is {describe_mode(info.st_mode)}, not a file")
         if info.st_size > cap:
             raise RunFileError(
                 f"{path}: {info.st_size} bytes, more than the {cap} a run's {path.name} may be"
@@ -275,7 +276,7 @@ def check_folder(run_dir: Path) -> None:
         except OSError as err:
             raise RunFileError(f"{folder}: cannot read: {err.strerror or err}") from None
         if not stat.S_ISDIR(mode):
-            raise RunFileError(f"{folder}: is {_describe(mode)}, not a folder of the run's own")
+            raise RunFileError(f"{folder}: is {describe_mode(mode)}, not a folder of the run's own")
     from apl.human import ANSWERS_FILE  # numpy: imported by every caller already
 
     named = (files.config, files.checkpoint, files.metrics, files.log, files.plugins,

@@ -15,6 +15,14 @@ PluginsOption = typer.Option(
 )
 
 
+TrustRunOption = typer.Option(
+    False,
+    "--trust-run",
+    help="Run the code the run's config.json names (its recorded plugin folders, a "
+    "classifier module outside scikit-learn, a command planner): only for a run you trust.",
+)
+
+
 def registry(plugin_dirs: list[Path] | None) -> Registry:
     return Registry.discover(plugin_dirs or [])
 

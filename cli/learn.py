@@ -12,7 +12,7 @@ from apl.config import APPROACHES, EXPERTS, LearnConfig
 from apl.planning.clock import WALL_FACTOR
 
 from .app import app
-from .common import PluginsOption, fail, progress, registry
+from .common import PluginsOption, TrustRunOption, fail, progress, registry
 from .options import (
     PLANNER_FLAGS,
     PlannerCommandOption,
@@ -80,6 +80,7 @@ def learn(
     resume: Path = typer.Option(None, help="Continue the stopped run in this directory."),
     as_json: bool = typer.Option(False, "--json", help="Print the final summary as JSON."),
     plugins: list[Path] = PluginsOption,
+    trust_run: bool = TrustRunOption,
 ) -> None:
     """Learn predicates, operators and samplers by exploring and asking the expert."""
     from apl.api import open_run  # torch: seconds to import
@@ -100,7 +101,9 @@ def learn(
         base = LearnConfig.from_toml(config).to_json() if config is not None else {}
         cfg = LearnConfig.from_mapping(with_planner_flags(ctx, {**base, **given}))
         run_dir = out or Path("runs") / f"{cfg.domain}-{cfg.approach}-s{cfg.seed}"
-    with open_run(run_dir, registry(plugins), cfg) as run:  # cfg None: resume run_dir
+    if trust_run and resume is None:
+        fail("--trust-run goes with --resume RUN: it lets that run's config.json name code")
+    with open_run(run_dir, registry(plugins), cfg, trust=trust_run) as run:  # cfg None: resume
         cfg = run.config
         with progress(f"learning {cfg.domain}", cfg.transitions, as_json) as bar:
             bar.update(run.progress.transitions)

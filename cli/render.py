@@ -11,12 +11,13 @@ import numpy as np
 import typer
 from PIL import Image, ImageDraw, ImageFont
 
+from apl.config import MAX_TASKS
 from apl.domain import SPLITS
 from apl.evaluation import plan_steps, plan_task
 from apl.planning.bilevel import BilevelConfig
 
 from .app import app
-from .common import PluginsOption, fail, registry
+from .common import PluginsOption, TrustRunOption, fail, registry
 from .options import plugin_choice
 from .plan import make_domain, make_planner
 
@@ -30,7 +31,7 @@ def render(
     domain: str = typer.Option(
         "pickplace1d", **plugin_choice("domains", "Without --run: the domain to render")
     ),
-    task: int = typer.Option(0, min=0, help="Index of the task in its stream."),
+    task: int = typer.Option(0, min=0, max=MAX_TASKS - 1, help="Index of the task in its stream."),
     split: str = typer.Option("test", help=f"Task stream: {', '.join(SPLITS)}."),
     seed: int = typer.Option(0, help="Seed of the task stream (and, with --run, of planning)."),
     out: Path = typer.Option(None, help="PNG file for the initial state."),
@@ -45,6 +46,7 @@ def render(
         "not the scripted demonstration.",
     ),
     plugins: list[Path] = PluginsOption,
+    trust_run: bool = TrustRunOption,
 ) -> None:
     """Render a task's initial state (PNG), or a plan for it (GIF): the scripted
     demonstration, or with --run the learned models' plan."""
@@ -52,6 +54,8 @@ def render(
         fail("give --out FILE.png, --video FILE.gif, or both")
     if split not in SPLITS:
         fail(f"unknown split {split!r}; choose one of {', '.join(SPLITS)}")
+    if trust_run and run is None:
+        fail("--trust-run goes with --run RUN: it lets that run's config.json name code")
     if run is not None and split != "test":
         fail("--run plans for the evaluation tasks: leave out --split (it is test)")
     from apl.domains.pybullet_world.render import plan_frames, save_gif, save_png
@@ -62,7 +66,9 @@ def render(
     else:
         from apl.loop import learned_planner  # torch: seconds to import
 
-        dom, bilevel = learned_planner(run, reg, make_planner(reg, "portfolio"), BilevelConfig())
+        dom, bilevel = learned_planner(
+            run, reg, make_planner(reg, "portfolio"), BilevelConfig(), trust=trust_run
+        )
     chosen = dom.sample_tasks(split, task + 1, seed)[task]
     if out is not None:
         save_png(dom.render(chosen.init), out)

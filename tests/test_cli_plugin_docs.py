@@ -89,7 +89,7 @@ def test_a_run_takes_its_options_and_finds_its_folder_again(folder: Path, tmp_pa
     assert json.loads((run / "config.json").read_text())["classifier_options"] == {"spread": 0.5}
     recorded = json.loads((run / "plugins.json").read_text())["folders"]
     assert recorded == [str(folder.resolve())]
-    planned = apl_here("plan", "--run", run, "--tasks", "1", "--json")  # no --plugins
+    planned = apl_here("plan", "--run", run, "--tasks", "1", "--trust-run", "--json")
     assert planned.returncode == 0, planned.stderr
     config.write_text(config.read_text().replace("spread", "sprad"))
     bad = ("--config", config, "--out", tmp_path / "bad", *args)

@@ -177,7 +177,7 @@ def test_documented_drop_ins_pass_the_checks_and_drive_a_run(folder: Path, tmp_p
     assert rows[-1]["transitions"] == 6
     # at most one atom a state: PickPlace1D episodes are 3 actions, 4 states
     assert 0 < rows[-1]["query_cost"] <= 4 * rows[-1]["episode"]
-    resumed = apl_here("learn", "--resume", run, "--json")  # finds the folder by itself
+    resumed = apl_here("learn", "--resume", run, "--trust-run", "--json")  # its own folder
     assert resumed.returncode == 0, resumed.stderr
     assert metrics(run) == rows
 

@@ -322,7 +322,20 @@ def test_command_template_is_checked_up_front(command: str, message: str) -> Non
     assert "\n" not in str(info.value)
 
 
-def test_command_missing_binary_is_an_error() -> None:
-    planner = CommandPlanner("/nonexistent/planner {domain} {problem} {plan}")
+@pytest.mark.parametrize(
+    ("program", "where"),
+    [("/nonexistent/planner", "no executable file there"), ("nosuchtool", "not found on PATH")],
+)
+def test_command_missing_binary_is_refused_before_any_task(program: str, where: str) -> None:
+    with pytest.raises(ValueError, match=f"cannot run '{program}' \\({where}\\)"):
+        CommandPlanner(f"{program} {{domain}} {{problem}} {{plan}}")
+
+
+def test_command_binary_gone_after_the_check_is_an_error(tmp_path: Path) -> None:
+    program = tmp_path / "planner"
+    program.write_text("#!/bin/sh\n")
+    program.chmod(0o755)
+    planner = CommandPlanner(f"{program} {{domain}} {{problem}} {{plan}}")
+    program.unlink()
     result = planner.solve(DOMAIN, SOLVABLE, max_plans=1, timeout=10)
     assert result.status is PlanStatus.ERROR and "cannot run" in result.message

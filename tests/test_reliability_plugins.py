@@ -113,8 +113,8 @@ def test_a_misbehaving_plugin_stops_the_run_resumably(
     assert not temporaries(run_dir)
 
     _plugin(plugins, "good")  # the plugin's author fixes it
-    # the run recorded its plugin folder (RUN/plugins.json): no --plugins needed again
-    resumed = apl_here("learn", "--resume", run_dir, "--json")
+    # the run recorded its plugin folder (RUN/plugins.json): --trust-run loads it again
+    resumed = apl_here("learn", "--resume", run_dir, "--trust-run", "--json")
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads(resumed.stdout)["done"] is True
     assert metrics(run_dir) == metrics(good_run)
@@ -123,12 +123,15 @@ def test_a_misbehaving_plugin_stops_the_run_resumably(
 def test_plan_run_finds_the_drop_in_plugin_the_run_was_made_with(
     good_run: Path, tmp_path: Path
 ) -> None:
-    """Without --plugins; and a --plugins folder given now wins over the recorded one."""
-    assert json.loads((good_run / "plugins.json").read_text()) == {
-        "folders": [str((good_run.parent / "plugins").resolve())]
-    }
-    planned = apl_here("plan", "--run", good_run, "--tasks", "1", "--json")
-    assert planned.returncode == 0, planned.stderr
+    """With --trust-run, or with --plugins naming the folder; not by itself (a run folder
+    runs no code unless told); a --plugins folder given now wins over the recorded one."""
+    folder = (good_run.parent / "plugins").resolve()
+    assert json.loads((good_run / "plugins.json").read_text()) == {"folders": [str(folder)]}
+    refused = one_line_error(apl_here("plan", "--run", good_run, "--tasks", "1"))
+    assert f"pass --trust-run (or --plugins {folder})" in refused, refused
+    for given in (["--trust-run"], ["--plugins", str(folder)]):
+        planned = apl_here("plan", "--run", good_run, "--tasks", "1", "--json", *given)
+        assert planned.returncode == 0, planned.stderr
     assert json.loads(planned.stdout)["tasks"] == 1
     fixed = _plugin(tmp_path / "fixed", "raises")  # a different flaky.py, given now
     refused = one_line_error(apl_here("plan", "--run", good_run, "--plugins", fixed))
@@ -141,7 +144,7 @@ def test_a_run_whose_plugin_folder_is_gone_names_it(good_run: Path, tmp_path: Pa
     (run_dir / "plugins.json").write_text(json.dumps({"folders": [str(gone)]}))
     before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
     for args in (["plan", "--run", run_dir], ["learn", "--resume", run_dir]):
-        error = one_line_error(apl_here(*args))
+        error = one_line_error(apl_here(*args, "--trust-run"))
         assert f"{run_dir / 'plugins.json'}: plugin folder {gone}, " in error, error
         assert "is gone" in error and "--plugins" in error
     assert {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()} == before

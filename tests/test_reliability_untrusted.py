@@ -8,11 +8,14 @@ opened (each pickle's payload would create a marker file, and none exists afterw
 a planner path full of shell syntax reaches the planner as one argument; and a domain name
 that would lead a run directory elsewhere is refused before anything is written.
 
-Plugins do load from where the user points: ``--plugins DIR`` and ``APL_PLUGIN_PATH``.
+Plugins do load from where the user points: ``--plugins DIR`` and ``APL_PLUGIN_PATH``. A
+run folder's own code (the plugin folders its plugins.json records, a classifier module
+outside scikit-learn, a command planner) runs only with ``--trust-run``.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import pickle
 import shlex
@@ -210,3 +213,75 @@ def test_sweep_cell_names_that_leave_their_folder_are_refused(name: str) -> None
         check_name("approach", name)
     with pytest.raises(SweepError):
         parse_list("domain", f"pickplace1d,{name}" if name else ",")
+
+
+def _edit_config(run: Path, **changes: object) -> None:
+    path = run / "config.json"
+    path.write_text(json.dumps({**json.loads(path.read_text()), **changes}))
+
+
+@pytest.mark.parametrize(
+    "command", [["plan", "--run", "RUN", "--tasks", "1"], ["learn", "--resume", "RUN"]]
+)
+def test_a_run_folder_runs_no_plugin_folder_it_records(
+    shared_run: Path, tmp_path: Path, command: list[str]
+) -> None:
+    """A shared run whose plugins.json names a folder of its own, and whose config names a
+    plugin found nowhere else: refused in one line saying what to pass, nothing imported,
+    no file changed; with --trust-run the folder is imported."""
+    marker = tmp_path / "ran"
+    (shared_run / "p").mkdir()
+    (shared_run / "p" / "x.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    (shared_run / "plugins.json").write_text(json.dumps({"folders": [str(shared_run / "p")]}))
+    _edit_config(shared_run, classifier="nope")
+    before = {p: p.read_bytes() for p in shared_run.rglob("*") if p.is_file()}
+    args = [str(shared_run) if a == "RUN" else a for a in command]
+    error = one_line_error(apl_here(*args))
+    assert "classifier 'nope' from the plugin folders RUN/plugins.json records" in error, error
+    assert f"pass --trust-run (or --plugins {shared_run / 'p'})" in error, error
+    assert not marker.exists()
+    assert {p: p.read_bytes() for p in shared_run.rglob("*") if p.is_file()} == before
+    trusted = one_line_error(apl_here(*args, "--trust-run"))
+    assert marker.exists() and "unknown classifier 'nope'" in trusted, trusted
+
+
+def test_a_run_folder_imports_no_module_outside_scikit_learn(
+    shared_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``"classifier": "sklearn:MODULE:X"`` in a shared run imports MODULE only with
+    --trust-run; scikit-learn's own modules need no trust."""
+    marker = tmp_path / "ran"
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "sneaky.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.delitem(sys.modules, "sneaky", raising=False)
+    for name in ("sklearn:sneaky:Model", "sneaky:Model", "sklearn:sneaky.Model"):
+        _edit_config(shared_run, classifier=name)
+        error = one_line_error(apl_here("plan", "--run", shared_run, "--tasks", "1"))
+        assert f"module 'sneaky' (classifier '{name}')" in error and "--trust-run" in error
+        assert not marker.exists()
+    one_line_error(apl_here("plan", "--run", shared_run, "--tasks", "1", "--trust-run"))
+    assert marker.exists()
+    _edit_config(shared_run, classifier="sklearn:sklearn.neighbors:KNeighborsClassifier")
+    error = one_line_error(apl_here("plan", "--run", shared_run, "--tasks", "1"))
+    assert "--trust-run" not in error, error  # refused for the changed config, not for trust
+
+
+def test_a_resumed_run_runs_no_planner_command_it_records(shared_run: Path, tmp_path: Path) -> None:
+    marker = tmp_path / "ran"
+    command = f"touch {shlex.quote(str(marker))} {{domain}} {{problem}} {{plan}}"
+    _edit_config(shared_run, planner="command", planner_options={"command": command})
+    error = one_line_error(apl_here("learn", "--resume", shared_run))
+    assert "the planner command 'touch " in error and "--trust-run" in error, error
+    assert not marker.exists()
+
+
+def test_trust_run_goes_with_a_run(tmp_path: Path) -> None:
+    png = tmp_path / "x.png"
+    for args in (
+        ["plan", "--oracle"],
+        ["learn", "--out", tmp_path / "r"],
+        ["render", "--out", png],
+    ):
+        error = one_line_error(apl_here(*args, "--trust-run"))
+        assert "--trust-run goes with" in error, error

@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from apl.inputs import InputError, read_input
 from apl.operators import Operator
 from apl.pddl.writer import Names, apl_name, pddl_name
 from apl.structs import Controller, LiftedAtom, Predicate, Type, Variable
@@ -244,9 +245,9 @@ def read_domain_file(
     controllers: Sequence[Controller],
 ) -> list[Operator]:
     try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as err:
-        raise PDDLError(f"{path}: cannot read: {err.strerror}") from None
+        text = read_input(path).decode("utf-8")
+    except InputError as err:
+        raise PDDLError(f"{path}: {err}") from None
     except UnicodeDecodeError as err:
         line = err.object[: err.start].count(b"\n") + 1
         raise PDDLError(

@@ -21,6 +21,7 @@ import os
 import re
 import resource
 import shlex
+import shutil
 import signal
 import subprocess
 import tempfile
@@ -122,6 +123,22 @@ def _from_here(argv: list[str]) -> list[str]:
     return first + [str(here / a) if a.startswith(("./", "../")) else a for a in argv[1:]]
 
 
+def _check_program(program: str, command: str) -> None:
+    """Refuse a command whose program is not there, before any task: a path that is not
+    an executable file, or a bare name found nowhere on PATH."""
+    if "/" in program:
+        found = os.path.isfile(program) and os.access(program, os.X_OK)
+        where = "no executable file there"
+    else:
+        found = shutil.which(program) is not None
+        where = "not found on PATH"
+    if not found:
+        raise ValueError(
+            f"planner command {command!r}: cannot run {program!r} ({where}); install it or "
+            "give its full path"
+        )
+
+
 def _tree(pid: int) -> list[int]:
     """``pid`` and its descendants. Linux lists each thread's children in /proc, a few
     small reads; psutil's own walk reads every process on the machine (4 ms a call here,
@@ -215,6 +232,7 @@ class CommandPlanner:
         self.memory_mb = memory_mb
         self.multi_plan = multi_plan
         self._argv = _from_here(argv)
+        _check_program(self._argv[0], command)
 
     def _argv_for(self, values: dict[str, str]) -> list[str]:
         argv = []
