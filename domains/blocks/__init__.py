@@ -1,4 +1,10 @@
-"""Blocks: a Panda builds towers of blocks on a table, in PyBullet (the paper's appendix)."""
+"""Blocks: a Panda builds towers of blocks on a table, in PyBullet (the paper's appendix).
+
+The domain takes one option, ``fingers``: how the robot's ``fingers`` feature encodes the
+gripper, ``"unit"`` (1 open, 0 closed; the default, as in the authors' code) or
+``"metres"`` (the finger joint, 0.04 or 0.0237). See
+:mod:`apl.domains.pybullet_world.tabletop` and docs/deviations.md.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,7 @@ import numpy as np
 
 from apl.abstraction import Interpretation
 from apl.domains.pybullet_world.domain import PyBulletDomain
-from apl.domains.pybullet_world.tabletop import BLOCK
+from apl.domains.pybullet_world.tabletop import BLOCK, finger_feature
 from apl.domains.pybullet_world.towers import build_towers
 from apl.operators import Operator
 from apl.structs import Action, Controller, Predicate, Task, Type
@@ -16,13 +22,19 @@ from .world import ROBOT, ROBOT_OBJ, SYMBOLS, BlocksWorld
 
 
 class Blocks(PyBulletDomain):
-    """The Blocks domain. One PyBullet client per instance (``gui=True`` shows it)."""
+    """The Blocks domain. One PyBullet client per instance (``gui=True`` shows it);
+    ``fingers`` names the encoding of the robot's ``fingers`` feature (``"unit"`` or
+    ``"metres"``)."""
 
     name = "blocks"
     horizon = 20
 
+    def __init__(self, gui: bool = False, fingers: str = "unit") -> None:
+        self.fingers = finger_feature(fingers)
+        super().__init__(gui)
+
     def make_world(self, gui: bool) -> BlocksWorld:
-        return BlocksWorld(gui=gui)
+        return BlocksWorld(gui=gui, fingers=self.fingers)
 
     @property
     def types(self) -> tuple[Type, ...]:
@@ -38,7 +50,7 @@ class Blocks(PyBulletDomain):
 
     def sample_task(self, split: str, rng: np.random.Generator) -> Task:
         while True:
-            task = world.sample_task(split, rng)
+            task = world.sample_task(split, rng, self.fingers)
             if self.demonstration(task)[1]:
                 return task
 
@@ -47,7 +59,7 @@ class Blocks(PyBulletDomain):
         return plan, ok
 
     def expert_interpretation(self) -> Interpretation:
-        return expert.interpretation()
+        return expert.interpretation(self.fingers)
 
     def reference_operators(self) -> list[Operator]:
         return reference.operators()

@@ -3,7 +3,9 @@
 A Panda stands at the world origin, facing +x, at the height of a table whose top is z = 0.
 Blocks (4.5 cm cubes) are put within the work area x in [0.35, 0.65], y in [-0.25, 0.25];
 ``PutOnTable(u, v)`` maps its normalised pose onto that rectangle. The robot's features are
-the commanded grasp point ``x, y, z`` and the symmetric finger joint ``fingers``. After
+the commanded grasp point ``x, y, z`` and ``fingers``, the gripper as the world's
+:class:`~apl.domains.pybullet_world.tabletop.FingerFeature` encodes it (1 open, 0 closed by
+default; the joint value in metres as an option). After
 every controller the hand waits CARRY_Z high over the spot it worked at, above any tower of
 six.
 
@@ -22,7 +24,8 @@ from apl.domains.pybullet_world import Panda, Scene, TabletopArm
 from apl.domains.pybullet_world.tabletop import (
     BLOCK,
     BLOCK_HALF,
-    FINGERS_OPEN,
+    UNIT_FINGERS,
+    FingerFeature,
     Table,
     TabletopSymbols,
     block_features,
@@ -50,9 +53,11 @@ def block_objects(n: int) -> list[Object]:
 
 
 class BlocksWorld:
-    """The PyBullet scene of one Blocks instance: table, Panda and a pool of blocks."""
+    """The PyBullet scene of one Blocks instance: table, Panda and a pool of blocks; states
+    it reads back carry the gripper as ``fingers`` encodes it."""
 
-    def __init__(self, gui: bool = False) -> None:
+    def __init__(self, gui: bool = False, fingers: FingerFeature = UNIT_FINGERS) -> None:
+        self.finger_feature = fingers
         self.scene = Scene(BLOCK_HALF, gui=gui)
         self.scene.add_box([0.4, 0.5, 0.05], [0.55, 0.0, TABLE.top - 0.05], [0.62, 0.46, 0.32, 1])
         self.scene.add_box([0.12, 0.12, 0.3], [0.0, 0.0, TABLE.top - 0.3], [0.3, 0.3, 0.33, 1])
@@ -75,7 +80,7 @@ class BlocksWorld:
         new = state.copy()
         self.arm.write_blocks(new, blocks)
         (robot,) = state.objects_of(ROBOT)
-        new[robot][:] = [*self.arm.hand, self.arm.fingers]
+        new[robot][:] = [*self.arm.hand, self.finger_feature.value(self.arm.held is None)]
         return new
 
     def simulate(self, state: State, action: Action) -> State:
@@ -100,8 +105,10 @@ class BlocksWorld:
         self.scene.close()
 
 
-def sample_state(n_blocks: int, rng: np.random.Generator) -> State:
-    """Random piles with the hand empty at HOME."""
+def sample_state(
+    n_blocks: int, rng: np.random.Generator, fingers: FingerFeature = UNIT_FINGERS
+) -> State:
+    """Random piles with the hand empty and open at HOME."""
     blocks = block_objects(n_blocks)
     while True:
         piles = sample_piles(blocks, rng, P_NEW_PILE["init"])
@@ -111,17 +118,19 @@ def sample_state(n_blocks: int, rng: np.random.Generator) -> State:
     data: dict[Object, Array] = dict(
         zip(blocks, block_features([positions[b] for b in blocks], None), strict=True)
     )
-    data[ROBOT_OBJ] = np.array([*HOME, FINGERS_OPEN])
+    data[ROBOT_OBJ] = np.array([*HOME, fingers.open])
     return State(data)
 
 
-def sample_task(split: str, rng: np.random.Generator) -> Task:
+def sample_task(
+    split: str, rng: np.random.Generator, fingers: FingerFeature = UNIT_FINGERS
+) -> Task:
     """A task of ``split``: random piles, and random towers as the goal (not yet holding)."""
     if split not in BLOCK_COUNTS:
         raise ValueError(f"unknown task split {split!r}; choose one of {', '.join(BLOCK_COUNTS)}")
     n_blocks = int(rng.choice(BLOCK_COUNTS[split]))
-    state = sample_state(n_blocks, rng)
-    interpretation = SYMBOLS.interpretation()
+    state = sample_state(n_blocks, rng, fingers)
+    interpretation = SYMBOLS.interpretation(fingers)
     while True:
         goal = tower_goal(sample_piles(state.objects_of(BLOCK), rng, P_NEW_PILE["goal"]))
         if goal and not goal_holds(state, goal, interpretation):

@@ -11,7 +11,18 @@ The expert's interpretations, all read from the arguments' features:
 * ``OnTable(b)``: not held and b's centre is half a block above the table top, within
   ON_TOLERANCE.
 * ``Clear(b)``: the clear bit. ``Holding(r, b)``: the held bit. ``GripperOpen(r)``: the
-  robot's ``fingers`` feature is nearer FINGERS_OPEN than FINGERS_CLOSED.
+  robot's ``fingers`` feature is nearer its open value than its closed one.
+
+The ``fingers`` feature, what a classifier sees of the gripper, is chosen where the paper is
+silent ("a (symmetric) value for the finger joints"), as a :class:`FingerFeature`:
+
+* ``unit`` (the default, as in the authors' code): 1 open, 0 closed, so open and closed
+  differ by as much as a pose column varies;
+* ``metres``: the finger joint itself, FINGERS_OPEN (0.04) or FINGERS_CLOSED (0.0237), a
+  range of 0.016 that the classifiers' scaling leaves as it is (docs/deviations.md).
+
+The physics is the same under both: the Panda's fingers move to FINGERS_OPEN or
+FINGERS_CLOSED, and only the number written into the state differs.
 
 Goals are towers: ``On`` for each consecutive pair of a pile and ``OnTable`` for its bottom.
 """
@@ -39,6 +50,40 @@ DROP = 0.002
 #: Panda's link boxes); another block closer than this in both axes is in its way
 CLEAR_X = 0.065
 CLEAR_Y = 0.14
+
+
+@dataclass(frozen=True)
+class FingerFeature:
+    """The values the robot's ``fingers`` feature takes with the hand open and closed."""
+
+    open: float
+    closed: float
+
+    def value(self, is_open: bool) -> float:
+        """The feature's value for an open (True) or closed hand."""
+        return self.open if is_open else self.closed
+
+    def is_open(self, value: float) -> bool:
+        """Whether a feature value is nearer the open value than the closed one."""
+        return bool(abs(value - self.open) < abs(value - self.closed))
+
+
+#: the encodings of the ``fingers`` feature a domain can be built with, default first
+FINGER_FEATURES = {
+    "unit": FingerFeature(open=1.0, closed=0.0),
+    "metres": FingerFeature(open=FINGERS_OPEN, closed=FINGERS_CLOSED),
+}
+UNIT_FINGERS = FINGER_FEATURES["unit"]
+
+
+def finger_feature(name: str) -> FingerFeature:
+    """The :class:`FingerFeature` called ``name``; a ValueError names the choices."""
+    if name not in FINGER_FEATURES:
+        raise ValueError(
+            f"unknown fingers option {name!r}; choose one of {', '.join(FINGER_FEATURES)}"
+        )
+    return FINGER_FEATURES[name]
+
 
 BLOCK = Type("block", ("x", "y", "z", "held", "clear"))
 ON = Predicate("On", (BLOCK, BLOCK))
@@ -94,10 +139,12 @@ class TabletopSymbols:
     def controllers(self) -> tuple[Controller, ...]:
         return (self.pick, self.stack, self.put_on_table)
 
-    def interpretation(self) -> dict[Predicate, AtomClassifier]:
+    def interpretation(
+        self, fingers: FingerFeature = UNIT_FINGERS
+    ) -> dict[Predicate, AtomClassifier]:
+        """The expert's interpretation, for states whose ``fingers`` feature is ``fingers``."""
         top = self.table.top
-        fingers = self._fingers
-        threshold = (FINGERS_OPEN + FINGERS_CLOSED) / 2
+        column = self._fingers
 
         def on_table(state: State, objs: Sequence[Object]) -> bool:
             x = state[objs[0]]
@@ -106,7 +153,7 @@ class TabletopSymbols:
         return {
             self.on: pointwise(lambda s, o: rests_on(s[o[0]], s[o[1]])),
             self.on_table: pointwise(on_table),
-            self.gripper_open: pointwise(lambda s, o: bool(s[o[0]][fingers] > threshold)),
+            self.gripper_open: pointwise(lambda s, o: fingers.is_open(s[o[0]][column])),
             self.holding: pointwise(lambda s, o: bool(s[o[1]][3] > 0.5)),
             self.clear: pointwise(lambda s, o: bool(s[o[0]][4] > 0.5)),
         }

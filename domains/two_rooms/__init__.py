@@ -1,6 +1,12 @@
 """Two Rooms: build a tower at the table, drive through a hallway and set a dial (PyBullet).
 
-See :mod:`.world` for the layout and the choices made where the paper is silent.
+See :mod:`.world` for the layout and the choices made where the paper is silent. The
+domain takes two options, each a choice where the paper is silent (docs/deviations.md):
+
+* ``dial``: ``"fixed"`` (the default, as in the authors' code) keeps the dial at the dial
+  room's centre in every task; ``"moving"`` draws its position per task.
+* ``fingers``: ``"unit"`` (the default, as in the authors' code) writes the gripper as 1
+  open, 0 closed; ``"metres"`` as the finger joint, 0.04 or 0.0237.
 """
 
 from __future__ import annotations
@@ -9,7 +15,7 @@ import numpy as np
 
 from apl.abstraction import Interpretation, goal_holds
 from apl.domains.pybullet_world.domain import PyBulletDomain
-from apl.domains.pybullet_world.tabletop import BLOCK
+from apl.domains.pybullet_world.tabletop import BLOCK, finger_feature
 from apl.domains.pybullet_world.towers import build_towers
 from apl.operators import Operator
 from apl.structs import Action, Controller, Predicate, Task, Type
@@ -33,16 +39,29 @@ from .world import (
 _DEMO_MOVE = (0.0, -0.45, 0.0)
 #: tasks take 4 to 8 actions (paper, section 5); longer ones are redrawn
 MAX_PLAN = 8
+#: the values of the ``dial`` option, default first
+DIAL_OPTIONS = ("fixed", "moving")
 
 
 class TwoRooms(PyBulletDomain):
-    """The Two Rooms domain. One PyBullet client per instance (``gui=True`` shows it)."""
+    """The Two Rooms domain. One PyBullet client per instance (``gui=True`` shows it);
+    ``dial`` says whether the dial stays put (``"fixed"``) or moves between tasks
+    (``"moving"``), ``fingers`` names the encoding of the robot's ``fingers`` feature
+    (``"unit"`` or ``"metres"``)."""
 
     name = "two_rooms"
     horizon = 8
 
+    def __init__(self, gui: bool = False, dial: str = "fixed", fingers: str = "unit") -> None:
+        if dial not in DIAL_OPTIONS:
+            choices = ", ".join(DIAL_OPTIONS)
+            raise ValueError(f"unknown dial option {dial!r}; choose one of {choices}")
+        self.moving_dial = dial == "moving"
+        self.fingers = finger_feature(fingers)
+        super().__init__(gui)
+
     def make_world(self, gui: bool) -> TwoRoomsWorld:
-        return TwoRoomsWorld(gui=gui)
+        return TwoRoomsWorld(gui=gui, fingers=self.fingers)
 
     @property
     def types(self) -> tuple[Type, ...]:
@@ -60,7 +79,7 @@ class TwoRooms(PyBulletDomain):
         if split not in ("demo", "explore", "test"):
             raise ValueError(f"unknown task split {split!r}")
         while True:
-            task = world.sample_task(rng)
+            task = world.sample_task(rng, self.moving_dial, self.fingers)
             plan, ok = self.demonstration(task)
             if ok and len(plan) <= MAX_PLAN:
                 return task
@@ -71,7 +90,7 @@ class TwoRooms(PyBulletDomain):
         plan, state, ok = build_towers(SYMBOLS, self.simulate, task.init, task.goal, robot)
         if not ok:
             return plan, False
-        interp = expert.interpretation()
+        interp = expert.interpretation(self.fingers)
         for atom in sorted(a for a in task.goal if a.predicate in (LIGHT_ON, LIGHT_OFF)):
             if goal_holds(state, [atom], interp):
                 continue
@@ -86,7 +105,7 @@ class TwoRooms(PyBulletDomain):
         return plan, goal_holds(state, task.goal, interp)
 
     def expert_interpretation(self) -> Interpretation:
-        return expert.interpretation()
+        return expert.interpretation(self.fingers)
 
     def reference_operators(self) -> list[Operator]:
         return reference.operators()

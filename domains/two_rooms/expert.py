@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from apl.abstraction import Interpretation, pointwise
+from apl.domains.pybullet_world.tabletop import UNIT_FINGERS, FingerFeature
 from apl.structs import Object, State
 
 from .world import (
@@ -48,9 +49,10 @@ def light_on(state: State, objects: Sequence[Object]) -> bool:
     return bool(state[objects[0]][2] >= LIGHT_THRESHOLD)
 
 
-def interpretation() -> Interpretation:
+def interpretation(fingers: FingerFeature = UNIT_FINGERS) -> Interpretation:
+    """The expert's interpretation for states whose ``fingers`` feature is ``fingers``."""
     return {
-        **SYMBOLS.interpretation(),
+        **SYMBOLS.interpretation(fingers),
         NEXT_TO_TABLE: pointwise(next_to_table),
         NEXT_TO_DIAL: pointwise(next_to_dial),
         LIGHT_ON: pointwise(light_on),

@@ -5,15 +5,20 @@ The layout (metres, floor at z = 0, walls 0.3 high), chosen where the paper is s
 * the table room, x in [0, 2], y in [0, 2], with a table whose top is at z = 0.4 and whose
   work area is x in [1.15, 1.45], y in [0.75, 1.25];
 * a hallway, x in [0.5, 1.1], y in [2, 3.5], through the table room's north wall;
-* the dial room, x in [0, 2], y in [3.5, 5.5]; the dial stands somewhere in
-  x in [0.6, 1.4], y in [4.2, 4.8], its knob 0.49 high.
+* the dial room, x in [0, 2], y in [3.5, 5.5]; the dial stands at its centre, DIAL_FIXED =
+  (1.0, 4.5), its knob 0.49 high. This is where the authors' playroom has it: their dial is
+  at (125, 15), the centre of a 30 x 30 room spanning x in [110, 140], y in [0, 30], and it
+  never moves. With ``moving_dial`` (the domain's ``dial = "moving"``) each task draws the
+  dial's position uniformly from DIAL_REGION, x in [0.6, 1.4], y in [4.2, 4.8], instead.
 
 The robot is a Panda on a mobile base (a cart 0.3 m square whose top is level with the
 table). Its features are the base's ``x, y``, its heading ``rot`` (radians, 0 facing +x)
-and ``fingers``. Every controller ends with the arm at HOME, a point 0.5 m ahead of the base
-and 0.35 m above the table height, so the arm's pose is a function of the base; a held
-block rides there. Tasks start with the base at the table (0.8, 1.0, heading 0, plus up to
-2 cm and 0.05 rad of noise), which puts the work area where it is in Blocks.
+and ``fingers`` (encoded as in Blocks: 1 open, 0 closed by default; see
+:class:`~apl.domains.pybullet_world.tabletop.FingerFeature`). Every controller ends with
+the arm at HOME, a point 0.5 m ahead of the base and 0.35 m above the table height, so the
+arm's pose is a function of the base; a held block rides there. Tasks start with the base
+at the table (0.8, 1.0, heading 0, plus up to 2 cm and 0.05 rad of noise), which puts the
+work area where it is in Blocks.
 
 * ``MoveTableToDial(robot, dial; dx, dy, drot)`` moves the base to the dial's position plus
   (dx, dy), heading towards the dial turned by drot. The move is a kinematic jump: only
@@ -40,6 +45,8 @@ from apl.domains.pybullet_world.tabletop import (
     BLOCK,
     BLOCK_HALF,
     FINGERS_OPEN,
+    UNIT_FINGERS,
+    FingerFeature,
     Table,
     TabletopSymbols,
     block_features,
@@ -62,6 +69,9 @@ KNOB_Z = 0.49
 POST_HEIGHT = KNOB_Z - 0.04
 TURN_RADIUS = 0.05
 LIGHT_THRESHOLD = 0.5
+#: the dial's position by default: the dial room's centre, as the authors' (125, 15) is theirs
+DIAL_FIXED = (1.0, 4.5)
+#: where a moving dial (the ``dial = "moving"`` option) is drawn, around DIAL_FIXED
 DIAL_REGION = ((0.6, 1.4), (4.2, 4.8))
 #: where the cart's centre may stand in the dial room (walls, less the cart's half width)
 DIAL_ROOM = ((0.2, 1.8), (3.7, 5.3))
@@ -115,9 +125,11 @@ def home(robot: Array) -> Array:
 
 
 class TwoRoomsWorld:
-    """The PyBullet scene of one Two Rooms instance."""
+    """The PyBullet scene of one Two Rooms instance; states it reads back carry the gripper
+    as ``fingers`` encodes it."""
 
-    def __init__(self, gui: bool = False) -> None:
+    def __init__(self, gui: bool = False, fingers: FingerFeature = UNIT_FINGERS) -> None:
+        self.finger_feature = fingers
         self.scene = scene = Scene(BLOCK_HALF, gui=gui)
         scene.add_box([1.3, 3.05, 0.01], [1.0, 2.75, -0.01], [0.85, 0.85, 0.8, 1])
         self.walls = [
@@ -170,7 +182,7 @@ class TwoRoomsWorld:
     def read(self, state: State, blocks: list[Object], robot: Object, dial: Object) -> State:
         new = state.copy()
         self.arm.write_blocks(new, blocks)
-        new[robot][:] = [*self._base, self.arm.fingers]
+        new[robot][:] = [*self._base, self.finger_feature.value(self.arm.held is None)]
         new[dial][2] = self._level
         return new
 
@@ -234,9 +246,15 @@ class TwoRoomsWorld:
         self.scene.close()
 
 
-def sample_state(rng: np.random.Generator) -> State:
-    """Blocks in random piles on the table, the robot at the table, the dial anywhere in its
-    region with a uniform level."""
+def sample_state(
+    rng: np.random.Generator, moving_dial: bool = False, fingers: FingerFeature = UNIT_FINGERS
+) -> State:
+    """Blocks in random piles on the table, the robot at the table with its hand open, the
+    dial at DIAL_FIXED (with ``moving_dial``, anywhere in DIAL_REGION) with a uniform level.
+
+    The moving dial's position is drawn either way, so that a seed gives the same piles,
+    robot poses and levels with the dial fixed or moving: the two differ only where the
+    dial stands."""
     blocks = [Object(f"b{i}", BLOCK) for i in range(N_BLOCKS)]
     while True:
         positions = pile_positions(sample_piles(blocks, rng, 0.5), TABLE, rng)
@@ -246,19 +264,23 @@ def sample_state(rng: np.random.Generator) -> State:
         zip(blocks, block_features([positions[b] for b in blocks], None), strict=True)
     )
     noise = rng.uniform(-1.0, 1.0, size=3) * np.array([0.02, 0.02, 0.05])
-    data[ROBOT_OBJ] = np.array([*(STATION + noise), FINGERS_OPEN])
+    data[ROBOT_OBJ] = np.array([*(STATION + noise), fingers.open])
     (x0, x1), (y0, y1) = DIAL_REGION
-    data[DIAL_OBJ] = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(0.0, 1.0)])
+    drawn = (rng.uniform(x0, x1), rng.uniform(y0, y1))
+    x, y = drawn if moving_dial else DIAL_FIXED
+    data[DIAL_OBJ] = np.array([x, y, rng.uniform(0.0, 1.0)])
     return State(data)
 
 
-def sample_task(rng: np.random.Generator) -> Task:
-    """Random piles and dial; the goal is a tower that does not hold yet and the light in
-    the state opposite to its initial one."""
-    state = sample_state(rng)
+def sample_task(
+    rng: np.random.Generator, moving_dial: bool = False, fingers: FingerFeature = UNIT_FINGERS
+) -> Task:
+    """Random piles and dial level (see :func:`sample_state`); the goal is a tower that does
+    not hold yet and the light in the state opposite to its initial one."""
+    state = sample_state(rng, moving_dial, fingers)
     light = LIGHT_OFF if state[DIAL_OBJ][2] >= LIGHT_THRESHOLD else LIGHT_ON
     blocks = state.objects_of(BLOCK)
-    interpretation = SYMBOLS.interpretation()
+    interpretation = SYMBOLS.interpretation(fingers)
     while True:
         tower = tower_goal(sample_piles(blocks, rng, 0.3))
         if tower and not goal_holds(state, tower, interpretation):

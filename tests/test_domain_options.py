@@ -1,0 +1,162 @@
+"""The options of Blocks and Two Rooms where the paper is silent (docs/deviations.md).
+
+Two Rooms' dial stays at the dial room's centre unless built with ``dial="moving"``; the
+robot's ``fingers`` feature is 1 open and 0 closed unless built with ``fingers="metres"``.
+Either option changes only what it names: the physics, the tasks' other features and the
+expert's answers stay the same.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from apl.abstraction import abstract, goal_holds
+from apl.domain import Domain
+from apl.domains.blocks import Blocks
+from apl.domains.pybullet_world.tabletop import (
+    BLOCK,
+    FINGER_FEATURES,
+    FINGERS_CLOSED,
+    FINGERS_OPEN,
+    finger_feature,
+)
+from apl.domains.two_rooms import TwoRooms
+from apl.domains.two_rooms import world as tr
+from apl.registry import Registry
+from apl.structs import Object, State
+from apl.testing import check_domain
+
+REGISTRY = Registry.discover(use_env=False)
+
+
+@pytest.fixture(scope="module")
+def built() -> Iterator[dict[str, Domain]]:
+    """Each PyBullet domain with its defaults and with every departure, through the registry
+    (as a run builds its domain)."""
+    made: dict[str, Domain] = {
+        "blocks": REGISTRY.create("domains", "blocks"),
+        "blocks/metres": REGISTRY.create("domains", "blocks", fingers="metres"),
+        "two_rooms": REGISTRY.create("domains", "two_rooms"),
+        "two_rooms/moving": REGISTRY.create("domains", "two_rooms", dial="moving"),
+        "two_rooms/metres": REGISTRY.create("domains", "two_rooms", fingers="metres"),
+    }
+    yield made
+    for domain in made.values():
+        domain.close()
+
+
+def _robot(state: State) -> Object:
+    (robot,) = [o for o in state.objects if o.name == "robot"]
+    return robot
+
+
+def _fingers(state: State) -> float:
+    robot = _robot(state)
+    return float(state[robot][robot.type.feature_index("fingers")])
+
+
+def test_the_dial_stays_at_the_rooms_centre_unless_it_is_asked_to_move(
+    built: dict[str, Domain],
+) -> None:
+    fixed, moving = built["two_rooms"], built["two_rooms/moving"]
+    (x0, x1), (y0, y1) = tr.DIAL_REGION
+    for split in ("demo", "explore", "test"):
+        still = fixed.sample_tasks(split, 6, seed=4)
+        moved = moving.sample_tasks(split, 6, seed=4)
+        for a, b in zip(still, moved, strict=True):
+            dial_a, dial_b = a.init[tr.DIAL_OBJ], b.init[tr.DIAL_OBJ]
+            assert tuple(dial_a[:2]) == tr.DIAL_FIXED
+            assert x0 <= dial_b[0] <= x1 and y0 <= dial_b[1] <= y1
+            # the dial's position is all that differs: blocks, robot, level and goal agree
+            assert dial_a[2] == dial_b[2]
+            for obj in a.init.objects:
+                if obj != tr.DIAL_OBJ:
+                    assert np.array_equal(a.init[obj], b.init[obj])
+            assert a.goal == b.goal
+        assert len({tuple(t.init[tr.DIAL_OBJ][:2]) for t in moved}) == len(moved)
+
+
+def test_the_fixed_dial_is_reached_and_turned_from_the_demonstrators_pose(
+    built: dict[str, Domain],
+) -> None:
+    domain = built["two_rooms"]
+    expert = domain.expert_interpretation()
+    for task in domain.sample_tasks("test", 5, seed=2):
+        robot, dial = tr.ROBOT_OBJ, tr.DIAL_OBJ
+        state = task.init
+        for action in domain.demonstrate(task):
+            state = domain.simulate(state, action)
+        assert expert[tr.NEXT_TO_DIAL](state, [(robot, dial)])[0]
+        assert goal_holds(state, task.goal, expert)
+
+
+@pytest.mark.parametrize("name", ["blocks", "two_rooms"])
+def test_the_finger_feature_is_one_open_and_zero_closed_by_default(
+    built: dict[str, Domain], name: str
+) -> None:
+    domain = built[name]
+    gripper = next(p for p in domain.predicates if p.name == "GripperOpen")
+    expert = domain.expert_interpretation()[gripper]
+    seen = set()
+    for task in domain.sample_tasks("explore", 3, seed=0):
+        state = task.init
+        assert _fingers(state) == 1.0
+        for action in domain.demonstrate(task):
+            state = domain.simulate(state, action)
+            held = any(state[b][3] > 0.5 for b in state.objects_of(BLOCK))
+            assert _fingers(state) == (0.0 if held else 1.0)
+            assert bool(expert(state, [(_robot(state),)])[0]) is not held
+            seen.add(_fingers(state))
+    assert seen == {0.0, 1.0}
+
+
+@pytest.mark.parametrize(("name", "metres"), [("blocks", "blocks/metres"),
+                                              ("two_rooms", "two_rooms/metres")])  # fmt: skip
+def test_the_finger_encoding_changes_the_feature_and_nothing_else(
+    built: dict[str, Domain], name: str, metres: str
+) -> None:
+    """The same actions from the same task give the same blocks, robot pose and expert
+    answers under both encodings; only the ``fingers`` number differs, 1 / 0 against the
+    joint's 0.04 / 0.0237 m."""
+    unit, joint = built[name], built[metres]
+    to_metres = {1.0: FINGERS_OPEN, 0.0: FINGERS_CLOSED}
+    for task_u, task_m in zip(
+        unit.sample_tasks("explore", 3, seed=1),
+        joint.sample_tasks("explore", 3, seed=1),
+        strict=True,
+    ):
+        state_u, state_m = task_u.init, task_m.init
+        assert task_u.goal == task_m.goal
+        for action in [None, *joint.demonstrate(task_m)]:
+            if action is not None:
+                state_u, state_m = unit.simulate(state_u, action), joint.simulate(state_m, action)
+            robot = _robot(state_u)
+            column = robot.type.feature_index("fingers")
+            for obj in state_u.objects:
+                u, m = state_u[obj].copy(), state_m[obj].copy()
+                if obj == robot:
+                    assert m[column] == to_metres[u[column]]
+                    u, m = np.delete(u, column), np.delete(m, column)
+                assert np.array_equal(u, m)
+            atoms_u = abstract(state_u, unit.predicates, unit.expert_interpretation())
+            atoms_m = abstract(state_m, joint.predicates, joint.expert_interpretation())
+            assert atoms_u == atoms_m
+
+
+@pytest.mark.parametrize("name", ["blocks/metres", "two_rooms/moving", "two_rooms/metres"])
+def test_each_departure_is_a_whole_domain(built: dict[str, Domain], name: str) -> None:
+    check_domain(built[name])
+
+
+def test_unknown_options_are_refused_with_the_choices() -> None:
+    with pytest.raises(ValueError, match="fingers option 'inches'; choose one of unit, metres"):
+        Blocks(fingers="inches")
+    with pytest.raises(ValueError, match="dial option 'spinning'; choose one of fixed, moving"):
+        TwoRooms(dial="spinning")
+    assert list(FINGER_FEATURES) == ["unit", "metres"]
+    assert finger_feature("unit").is_open(1.0) and not finger_feature("unit").is_open(0.0)
+    assert finger_feature("metres").is_open(FINGERS_OPEN)
+    assert not finger_feature("metres").is_open(FINGERS_CLOSED)
