@@ -3,7 +3,8 @@ and the rule for names that name folders.
 
 The temporary file sits beside its target as ``.<name>.<8 random characters>.tmp``. A
 process killed mid-write (SIGKILL, power loss) leaves that file behind and the target
-untouched; :func:`remove_temporaries` clears such leftovers when a run starts or resumes.
+untouched; :func:`remove_temporaries` clears such leftovers, in the folders a run
+writes, when it starts or resumes.
 """
 
 from __future__ import annotations
@@ -50,16 +51,23 @@ def atomic_write_json(path: Path, data: Any) -> None:
     atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
-def remove_temporaries(directory: Path) -> list[Path]:
-    """Delete the temporary files that killed atomic writes left under ``directory``.
+def remove_temporaries(*folders: Path) -> list[Path]:
+    """Delete the temporary files that killed atomic writes left in ``folders``.
 
-    Only one process may write a directory at a time (a run directory is one run), so any
-    such file found when a run starts or resumes belongs to a write that never finished.
+    Only one process may write a run folder at a time (apl.runlock), so any such file
+    found when a run starts or resumes belongs to a write that never finished. Only the
+    folders named are searched, not their subfolders, and a link is never followed: the
+    caller names the folders it writes itself, so nothing of the user's is deleted.
     Returns the files removed.
     """
-    if not directory.is_dir():
-        return []
-    found = sorted(p for p in directory.rglob(".*.tmp") if _TEMPORARY.match(p.name) and p.is_file())
+    found: list[Path] = []
+    for folder in folders:
+        if folder.is_symlink() or not folder.is_dir():
+            continue
+        found += sorted(
+            p for p in folder.iterdir()
+            if _TEMPORARY.match(p.name) and not p.is_symlink() and p.is_file()
+        )  # fmt: skip
     for path in found:
         path.unlink(missing_ok=True)
     return found

@@ -29,12 +29,13 @@ import functools
 import json
 import logging
 import math
+import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -55,6 +56,7 @@ from apl.learner import Learner, WorldView, demonstrations, planner_for
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import Transition
 from apl.learning.models import Models
+from apl.owned import open_no_follow
 from apl.pddl.reader import read_domain, read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
@@ -91,7 +93,6 @@ ProgressHook = Callable[[dict[str, Any]], None]
 
 def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     """Assemble a run's parts; every plugin is loaded here, before any work starts."""
-    _load_recorded_plugins(config, registry, run_dir)
     domain_options = (
         {"transition_noise": config.transition_noise, "noise_seed": config.seed}
         if config.transition_noise > 0
@@ -189,22 +190,64 @@ def _plugins_named(config: LearnConfig) -> list[tuple[str, str]]:
             ("query_policies", config.query_policy_name)]  # fmt: skip
 
 
-def _load_recorded_plugins(config: LearnConfig, registry: Registry, run_dir: Path) -> None:
-    """Load the plugin folders ``RUN/plugins.json`` records, when a plugin the config
-    names is not found in the folders given now (which win: they may hold a fixed one)."""
+def _recorded_folders(run_dir: Path) -> list[Path]:
+    """The drop-in plugin folders ``RUN/plugins.json`` records (none without the file)."""
     path = RunDir(run_dir).plugins
-    if not path.exists() or all(registry.has(g, n) for g, n in _plugins_named(config)):
-        return
+    if not path.exists():
+        return []
     folders = runfiles.read_object(path, "plugin folders").get("folders")
     if not isinstance(folders, list) or not all(isinstance(f, str) for f in folders):
         raise RunError(f"{path}: 'folders' must be a list of folder paths")
-    for folder in map(Path, folders):
+    return [Path(f) for f in folders]
+
+
+def _untrusted_code(
+    config: LearnConfig, registry: Registry, run_dir: Path, resumes: bool
+) -> list[str]:
+    """What code a config read from ``run_dir`` would have apl run that the user's own
+    command has not named: plugins found in none of the folders given now (they would come
+    from the folders ``RUN/plugins.json`` records), a classifier module outside
+    scikit-learn, and, for a run that ``resumes``, a ``command`` planner's command line."""
+    untrusted = [
+        f"{KINDS[g]} {n!r} from the plugin folders RUN/plugins.json records"
+        for g, n in _plugins_named(config)
+        if not registry.has(g, n)
+    ]
+    module = registry.module_named("classifiers", config.classifier)
+    if module is not None and module.partition(".")[0] != "sklearn":
+        untrusted.append(f"module {module!r} (classifier {config.classifier!r})")
+    if resumes and config.planner == "command":
+        untrusted.append(f"the planner command {config.planner_options.get('command')!r}")
+    return untrusted
+
+
+def _trust_recorded_code(
+    config: LearnConfig, registry: Registry, run_dir: Path, *, trust: bool, resumes: bool
+) -> None:
+    """Refuse, before anything is imported, a config read from a run folder that names code
+    the user has not named; with ``trust``, load the plugin folders the run recorded where
+    a plugin it names is not found in the folders given now (which win: they may hold a
+    fixed one). A run folder from a colleague or a download is data: nothing in it runs
+    unless the user says so."""
+    untrusted = _untrusted_code(config, registry, run_dir, resumes)
+    if not untrusted:
+        return
+    config_path = RunDir(run_dir).config
+    if not trust:
+        folders = _recorded_folders(run_dir)
+        where = f" (or --plugins {folders[0]})" if folders else ""
+        raise RunError(
+            f"{config_path} names code a run folder does not run unless you say so: "
+            f"{'; '.join(untrusted)}; if you trust {run_dir}, pass --trust-run{where}"
+        )
+    for folder in _recorded_folders(run_dir):
         if not folder.is_dir():
             raise RunError(
-                f"{path}: plugin folder {folder}, where this run's plugins came from, is gone; "
-                "restore it, or name the folder that holds them now with --plugins"
+                f"{RunDir(run_dir).plugins}: plugin folder {folder}, where this run's plugins "
+                "came from, is gone; restore it, or name the folder that holds them now with "
+                "--plugins"
             )
-        if folder not in registry.folders:
+        if folder.resolve() not in registry.folders:
             registry.load_dir(folder)
 
 
@@ -217,6 +260,9 @@ class Run:
         self.parts = parts
         self.progress = ckpt.Progress()
         self.last_eval: dict[str, Any] = {}
+        #: called before the run first changes a file of its folder (open_run: the log
+        #: starts to be written then, so a refused start or resume writes no line)
+        self.before_writing: Callable[[], None] = lambda: None
         #: the evaluation in flight: its job, its metrics line's header and its line number
         self._pending: tuple[BackgroundMap[TaskOutcome], dict[str, Any], int] | None = None
         #: a checkpoint's text waiting for the pending evaluation's metrics line
@@ -246,7 +292,9 @@ class Run:
         """Initialise from demonstrations and the expert's first examples, then evaluate."""
         if self.files.checkpoint.exists():
             raise RunError(f"{self.dir} already holds a run; resume it with --resume {self.dir}")
-        remove_temporaries(self.dir)  # left by an attempt killed before its first checkpoint
+        self.before_writing()
+        # left by an attempt killed before its first checkpoint
+        remove_temporaries(*self.files.temporary_folders())
         self.files.metrics.unlink(missing_ok=True)  # and so may a metrics line
         atomic_write_json(self.files.config, self.config.to_json())
         provenance.record_start(self.files.build)
@@ -307,7 +355,8 @@ class Run:
         path = self.files.metrics
         lines = _counted_metrics(path, self.progress.metrics_lines)
         started_on = provenance.start_platform(self.files.build)  # checks build.json
-        remove_temporaries(self.dir)  # writes the stopped process never finished
+        self.before_writing()
+        remove_temporaries(*self.files.temporary_folders())  # writes the stopped run never finished
         if lines:
             self.last_eval = json.loads(lines[-1])
         atomic_write_text(path, "".join(lines))
@@ -603,18 +652,59 @@ def counted_metrics(run_dir: Path, counted: int) -> list[str]:
     return _counted_metrics(RunDir(run_dir).metrics, counted)
 
 
+class _RunLog(logging.Handler):
+    """apl's log lines for ``RUN/log.txt``, held in memory until the run first writes
+    (:meth:`begin`), then appended to the file; a run refused before that writes none.
+    The file is opened with ``O_NOFOLLOW``: a link in its place is refused, not followed."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+        self.held: list[str] = []
+        self.stream: TextIO | None = None
+        self.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+
+    def begin(self) -> None:
+        """Open log.txt for appending and write the lines held so far."""
+        if self.stream is not None:
+            return
+        fd = open_no_follow(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+        self.stream = os.fdopen(fd, "a", encoding="utf-8")
+        self.stream.writelines(self.held)
+        self.stream.flush()
+        self.held.clear()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            line = self.format(record) + "\n"
+            if self.stream is None:
+                self.held.append(line)
+            else:
+                self.stream.write(line)
+                self.stream.flush()
+        except Exception:
+            self.handleError(record)
+
+    def close(self) -> None:
+        if self.stream is not None:
+            self.stream.close()
+            self.stream = None
+        self.held.clear()
+        super().close()
+
+
 @contextmanager
-def run_log(run_dir: Path) -> Iterator[None]:
+def run_log(run_dir: Path) -> Iterator[Callable[[], None]]:
     """While the block runs, apl's log messages go to ``RUN/log.txt`` from INFO up (each
     evaluation's failed tasks with their reasons, dropped ensemble members, samplers that
-    could not be learned) and to stderr from WARNING up.
+    could not be learned) and to stderr from WARNING up. The block gets the function that
+    starts the file: lines logged before it is called are written then, and a block that
+    never calls it (a refused resume) leaves log.txt as it was.
 
     The log is appended to, so a resumed run's log follows the stopped one's; it is a
     record for people, not state: nothing reads it back, and it is not written atomically.
     """
-    run_dir.mkdir(parents=True, exist_ok=True)
-    to_file = logging.FileHandler(RunDir(run_dir).log, encoding="utf-8")
-    to_file.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    to_file = _RunLog(RunDir(run_dir).log)
     to_stderr = logging.StreamHandler()
     to_stderr.setLevel(logging.WARNING)
     logger = logging.getLogger("apl")
@@ -624,7 +714,7 @@ def run_log(run_dir: Path) -> Iterator[None]:
     logger.addHandler(to_file)
     logger.addHandler(to_stderr)
     try:
-        yield
+        yield to_file.begin
     finally:
         logger.removeHandler(to_file)
         logger.removeHandler(to_stderr)
@@ -634,20 +724,24 @@ def run_log(run_dir: Path) -> Iterator[None]:
 
 
 @contextmanager
-def open_run(run_dir: Path, registry: Registry, config: LearnConfig | None) -> Iterator[Run]:
+def open_run(
+    run_dir: Path, registry: Registry, config: LearnConfig | None, *, trust: bool = False
+) -> Iterator[Run]:
     """The run in ``run_dir``, started from ``config``, or with ``config`` None continued
     from its checkpoint as its config.json says (one stopped before its first checkpoint
-    starts again). Inside the block the folder is owned (:mod:`apl.runlock`) and apl's log
+    starts again; code that config.json names and the user has not is run only with
+    ``trust``). Inside the block the folder is owned (:mod:`apl.runlock`) and apl's log
     goes to ``RUN/log.txt``; the domain is closed after it. Every plugin is built before
     anything is written. ``apl learn``, :func:`apl.learn` and each sweep cell run through here."""
     resume = config is None
     if config is None:
-        config, parts = build_run(run_dir, registry)
+        config, parts = build_run(run_dir, registry, trust=trust, resumes=True)
     else:
         parts = build(config, registry, run_dir)
     try:
-        with own(run_dir), run_log(run_dir):
+        with own(run_dir), run_log(run_dir) as begin_log:
             run = Run(config, run_dir, parts)
+            run.before_writing = begin_log
             if resume and run.files.checkpoint.exists():
                 run.resume()
             else:
@@ -720,10 +814,15 @@ def config_changes(run_dir: Path, config: LearnConfig) -> list[str]:
     return [f"{k}: {stored.get(k)!r} there, {wanted.get(k)!r} now" for k in differ]
 
 
-def build_run(run_dir: Path, registry: Registry) -> tuple[LearnConfig, Parts]:
+def build_run(
+    run_dir: Path, registry: Registry, *, trust: bool = False, resumes: bool = False
+) -> tuple[LearnConfig, Parts]:
     """A run's config, read from its config.json, and its parts; a plugin that config
-    names but that cannot be built is an error naming the file."""
+    names but that cannot be built is an error naming the file. Code the config names
+    that the user has not (see :func:`_trust_recorded_code`) is refused unless ``trust``;
+    ``resumes`` says the run goes on, so its own planner runs."""
     config = read_config(run_dir)
+    _trust_recorded_code(config, registry, run_dir, trust=trust, resumes=resumes)
     try:
         return config, build(config, registry, run_dir)
     except (RunError, runfiles.RunFileError):  # name their own files
@@ -738,15 +837,18 @@ def learned_planner(
     task_planner: TaskPlanner,
     config: BilevelConfig,
     domain_file: Path | None = None,
+    *,
+    trust: bool = False,
 ) -> tuple[Domain, BilevelPlanner]:
-    """A bilevel planner over a run's models, rebuilt from its checkpoint.
+    """A bilevel planner over a run's models, rebuilt from its checkpoint (code that the
+    run's config.json names and the user has not is refused unless ``trust``).
 
     Retraining from the checkpoint's data is deterministic, so this gives the models the
     run ended with, without loading any pickled object. With ``domain_file``, the operators
     come from that PDDL file instead; each keeps the learned sampler of the operator with
     its name, and one with a new name samples uniformly within its controller's bounds.
     """
-    learn_config, parts = build_run(run_dir, registry)
+    learn_config, parts = build_run(run_dir, registry, trust=trust)
     domain = parts.domain
     edited = None
     if domain_file is not None:  # read first: a malformed file is refused before retraining

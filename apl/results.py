@@ -18,7 +18,14 @@ approach, with the departures from the paper's setup appended (``main-mlp`` for 
 single-MLP ablation; see :func:`cell_name`), so each line of a figure is one folder.
 
 A cell is written into a hidden temporary folder beside its place and renamed into it,
-so a killed ``apl results add`` leaves either the whole cell or none of it.
+so a killed ``apl results add`` leaves either the whole cell or none of it. The rename, and
+the check before it that the cell is not there yet, happen under a lock on the results
+folder (:func:`apl.runlock.held`), so of two adds of one cell at once one is refused.
+
+The results folder is apl's own (:mod:`apl.owned`): a new or empty folder is marked as a
+results folder before the first cell is written, and one an earlier build made is known by
+its cells (``*/*/seed*/summary.json``); any other folder is refused, and so is a cell to be
+replaced that holds files a cell does not, or a link on a cell's path.
 """
 
 from __future__ import annotations
@@ -47,8 +54,10 @@ from apl.loop import (
     read_config,
     read_learned_domain,
 )
+from apl.owned import FolderError, Kind, check, claim, refuse_links
 from apl.registry import Registry
 from apl.rundir import RunDir
+from apl.runlock import held
 from apl.snapshots import read_snapshot
 
 #: the files of a finished run that a results cell keeps (snapshots and summary aside)
@@ -193,6 +202,7 @@ def add(
     if cell.exists() and not replace:
         raise ResultsError(f"{cell} already holds this cell; pass --replace to overwrite it")
     made = summary(run_dir, config, run.metrics)
+    _claim(results, cell)
     cell.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=cell.parent, prefix=f".{cell.name}.", suffix=".tmp"))
     try:
@@ -205,13 +215,62 @@ def add(
             for name, data in run.snapshots.items():
                 (kept / name).write_bytes(data)
         atomic_write_json(staging / "summary.json", made)
-        if cell.exists():
-            shutil.rmtree(cell)
-        os.replace(staging, cell)
+        _put(staging, cell, results, replace)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return cell
+
+
+def _legacy_results(folder: Path) -> bool:
+    """A results folder made before the marker: it holds a cell apl wrote."""
+    return any(p.is_file() for p in folder.glob("*/*/seed*/summary.json"))
+
+
+#: a results folder, the ``--results`` of ``apl results add`` and ``apl sweep``
+RESULTS = Kind("results", "--results", _legacy_results)
+#: what a results cell holds, each a path relative to the cell (snapshots aside)
+_CELL_FILES = frozenset((*KEPT, "summary.json"))
+
+
+def check_folder(results: Path) -> None:
+    """Refuse ``results`` unless it is new, empty or a results folder apl wrote; reads only."""
+    try:
+        check(results, RESULTS)
+    except FolderError as err:
+        raise ResultsError(str(err)) from None
+
+
+def _claim(results: Path, cell: Path) -> None:
+    """Make ``results`` a results folder apl may write ``cell`` into (marking it if new),
+    with no link on the cell's path: writing would follow it out of the folder."""
+    try:
+        claim(results, RESULTS)
+        refuse_links(results, [results / cell.relative_to(results).parts[0]])
+    except FolderError as err:
+        raise ResultsError(str(err)) from None
+
+
+def _put(staging: Path, cell: Path, results: Path, replace: bool) -> None:
+    """Rename the written ``staging`` folder to ``cell``, under the results folder's lock:
+    the cell another ``apl results add`` put there meanwhile is refused unless ``replace``,
+    and a cell to be replaced that holds other files than a cell's is refused."""
+    with held(results):
+        if cell.exists() and not replace:
+            raise ResultsError(f"{cell} already holds this cell; pass --replace to overwrite it")
+        if cell.exists():
+            foreign = sorted(
+                str(p.relative_to(cell)) for p in cell.rglob("*")
+                if not p.is_dir() and str(p.relative_to(cell)) not in _CELL_FILES
+                and not (p.parent.name == "snapshots" and p.suffix == ".npz")
+            )  # fmt: skip
+            if foreign or not cell.is_dir():
+                raise ResultsError(
+                    f"{cell} holds files that a results cell does not ({', '.join(foreign[:3])}"
+                    "); move them out of the results folder, then add the run again"
+                )
+            shutil.rmtree(cell)
+        os.replace(staging, cell)
 
 
 def compact_snapshot(path: Path) -> bytes:

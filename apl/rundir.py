@@ -15,7 +15,10 @@ is the one place that knows the layout, so a file renamed or added is changed he
         learned/domain.pddl  the current learned operators
         learned/problems/    each test task as a PDDL problem over them
         snapshots/           Covers snapshots (PickPlace1D): PREDICATE_epNNNN.npz
+        human_answers.jsonl  a person's answers, with ``--expert human`` (apl.human)
+        queries/             the pictures shown to that person
         .apl.lock            the owner's lock (apl.runlock)
+        .apl-folder          the marker of a folder apl made (apl.owned), written first
 
 It only names and reads; writing stays with the loop, which owns the order of writes that
 makes a killed run resumable (apl.loop).
@@ -26,6 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from apl.owned import MARKER
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,36 @@ class RunDir:
     @property
     def lock(self) -> Path:
         return self.path / ".apl.lock"
+
+    @property
+    def marker(self) -> Path:
+        return self.path / MARKER
+
+    @property
+    def answers(self) -> Path:
+        """A person's answers, with ``--expert human``."""
+        from apl.human import ANSWERS_FILE  # numpy: imported by every caller already
+
+        return self.path / ANSWERS_FILE
+
+    @property
+    def queries(self) -> Path:
+        """The pictures of the states a person is asked about."""
+        return self.path / "queries"
+
+    def written(self) -> tuple[Path, ...]:
+        """Every file and folder a run writes in the run folder (a folder with all it
+        holds): what must not be a symbolic link (apl.runlock)."""
+        return (self.marker, self.lock, self.log, self.config, self.build, self.plugins,
+                self.checkpoint, self.metrics, self.answers, self.learned_domain.parent,
+                self.snapshots, self.queries)  # fmt: skip
+
+    def temporary_folders(self) -> tuple[Path, ...]:
+        """The folders a run writes files into atomically, where a killed write leaves its
+        temporary (apl.io.remove_temporaries): the run folder, learned/, learned/problems/
+        and snapshots/, each without its subfolders."""
+        learned = self.learned_domain.parent
+        return (self.path, learned, learned / "problems", self.snapshots)
 
     @property
     def learned_domain(self) -> Path:

@@ -46,9 +46,11 @@ from distributed import Client, Future, get_worker
 from apl.config import APPROACHES, LearnConfig
 from apl.io import FOLDER_NAME_RULE, atomic_write_json, is_folder_name
 from apl.loop import config_changes, open_run
+from apl.owned import FolderError, check
 from apl.registry import Registry
-from apl.results import ResultsError, add, cell_path, check_same
+from apl.results import ResultsError, add, cell_path, check_folder, check_same
 from apl.rundir import RunDir
+from apl.runlock import RUN, check_free
 
 TOPIC = "apl-sweep"
 
@@ -144,6 +146,14 @@ def expand(
 
 
 def _check_existing(cell: Cell) -> None:
+    """Refuse a cell whose folder apl may not write (not a run folder of its own, or one
+    another process owns now: a second sweep of a running cell) or that holds a run with
+    another config; reads only."""
+    try:
+        check(cell.run_dir, RUN)
+    except FolderError as err:
+        raise SweepError(str(err)) from None
+    check_free(cell.run_dir)
     if not RunDir(cell.run_dir).config.exists():
         return
     changes = config_changes(cell.run_dir, cell.config)
@@ -206,8 +216,10 @@ def _run(
         return "skipped"
     notify({"episode": 0, "transitions": 0})  # running from now: building and training
     # a stopped attempt resumes as its config.json says (_check_existing made sure that
-    # is this cell's config); one without a checkpoint starts again
-    with open_run(path, Registry.discover(plugin_dirs), config if done is None else None) as run:
+    # is this cell's config, so the code it names is the sweep's own); one without a
+    # checkpoint starts again
+    registry = Registry.discover(plugin_dirs)
+    with open_run(path, registry, config if done is None else None, trust=True) as run:
         notify(run.summary())
         run.explore(on_progress=notify)
     return "started" if done is None else "resumed"
@@ -361,8 +373,13 @@ def split_results(cells: Sequence[Cell], results: Path) -> tuple[list[Cell], lis
 
     A cell is in the results folder when its folder there holds a run of the same config;
     one with another config is refused (:func:`apl.results.check_same`), as ``expand``
-    refuses a run directory with another config.
+    refuses a run directory with another config; so is a ``results`` folder that is not
+    apl's own (:func:`apl.results.check_folder`).
     """
+    try:
+        check_folder(results)
+    except ResultsError as err:
+        raise SweepError(str(err)) from None
     todo: list[Cell] = []
     there: list[Cell] = []
     for cell in cells:

@@ -8,9 +8,11 @@ from typing import Any
 
 import typer
 
+from apl.config import MAX_TASKS
 from apl.domain import Domain
 from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
 from apl.io import atomic_write_json, atomic_write_text
+from apl.owned import Kind, check, claim, refuse_links
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.clock import WALL_FACTOR
 from apl.planning.planner import TaskPlanner
@@ -18,7 +20,7 @@ from apl.registry import Registry
 from apl.structs import Task
 
 from .app import app
-from .common import PluginsOption, fail, progress, registry
+from .common import PluginsOption, TrustRunOption, fail, progress, registry
 from .options import PlannerCommandOption, PlannerMemoryOption, planner_flags, plugin_choice
 
 #: the paper's planning settings, whose values the options default to
@@ -64,7 +66,7 @@ def plan(
     planner: str = typer.Option("portfolio", **plugin_choice("planners", "Task planner")),
     planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
     planner_memory: int | None = PlannerMemoryOption,
-    tasks: int = typer.Option(50, min=1, help="Number of evaluation tasks."),
+    tasks: int = typer.Option(50, min=1, max=MAX_TASKS, help="Number of evaluation tasks."),
     seed: int = typer.Option(0, help="Seed of the evaluation task stream and the samplers."),
     timeout: float = typer.Option(
         _PLANNING.timeout,
@@ -89,19 +91,24 @@ def plan(
         False, "--json", help="Print one JSON object, with each task's outcome and plan."
     ),
     plugins: list[Path] = PluginsOption,
+    trust_run: bool = TrustRunOption,
 ) -> None:
     """Solve the evaluation tasks of a domain with bilevel planning."""
     if oracle == (run is not None):
         fail("give exactly one of --oracle (reference abstractions) or --run RUN (learned ones)")
     if domain_file is not None and run is None:
         fail("--domain-file needs --run RUN: its operators need that run's predicates and samplers")
+    if trust_run and run is None:
+        fail("--trust-run goes with --run RUN: it lets that run's config.json name code")
+    if out is not None:
+        check(out, PLAN)  # before any work; claimed when the plans are written
     reg = registry(plugins)
     task_planner = make_planner(reg, planner, planner_flags(ctx))
     config = BilevelConfig(n_abstract, n_samples, timeout, max_samples)
     if run is not None:
         from apl.loop import learned_planner
 
-        dom, bilevel = learned_planner(run, reg, task_planner, config, domain_file)
+        dom, bilevel = learned_planner(run, reg, task_planner, config, domain_file, trust=trust_run)
         domain = dom.name
     else:
         dom = make_domain(reg, domain)
@@ -139,6 +146,29 @@ def plan(
             typer.echo(f"  task {outcome.index}: {outcome.failure} failure: {outcome.reason}")
 
 
+#: what ``apl plan --out`` writes in its folder
+_PLAN_FILES = ("domain.pddl", "problems", "plans", "actions", "results.json")
+
+
+def _legacy_plans(folder: Path) -> bool:
+    """A plan folder written before the marker: only what ``apl plan --out`` writes, with
+    a results.json that is apl's (an object with the planner and each task's outcome)."""
+    results = folder / "results.json"
+    if {p.name for p in folder.iterdir()} - set(_PLAN_FILES) or results.is_symlink():
+        return False
+    try:
+        if not results.is_file() or results.stat().st_size > 100_000_000:
+            return False
+        data = json.loads(results.read_bytes())
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(data, dict) and {"planner", "outcomes"} <= data.keys()
+
+
+#: a plan folder, the ``--out`` of ``apl plan``
+PLAN = Kind("plan", "--out", _legacy_plans)
+
+
 def write_plans(
     out: Path, bilevel: BilevelPlanner, tasks: list[Task], summary: EvaluationSummary
 ) -> None:
@@ -148,7 +178,11 @@ def write_plans(
 
     The domain and problems are apl's, without the distinct-object preconditions the
     planner is also given (apl.planning.distinct); the plans are valid in both.
+    ``out`` is apl's own plan folder, new, empty or written by ``apl plan`` before
+    (:mod:`apl.owned`); a folder of the user's was refused before planning began.
     """
+    claim(out, PLAN)
+    refuse_links(out, [out / name for name in _PLAN_FILES])
     atomic_write_text(out / "domain.pddl", bilevel.domain_text)
     for task, outcome in zip(tasks, summary.outcomes, strict=True):
         name = f"task{outcome.index:03d}"

@@ -41,8 +41,10 @@ from apl import checkpoint as ckpt
 from apl import provenance
 from apl.domains.pickplace1d import PickPlace1D
 from apl.loop import Run, build
+from apl.owned import mark
 from apl.registry import Registry
 from apl.rundir import RunDir
+from apl.runlock import RUN
 
 #: the seed of the kill moments, so a failure can be replayed
 SEED = 8
@@ -54,8 +56,9 @@ def _files(run_dir: Path) -> dict[str, bytes | dict[str, np.ndarray]]:
     Snapshots are compared by their arrays: a zip archive records its write time.
     """
     out: dict[str, bytes | dict[str, np.ndarray]] = {}
-    for path in sorted(p for p in run_dir.rglob("*") if p.is_file() and p != RunDir(run_dir).lock):
-        name = str(path.relative_to(run_dir))  # the lock file: who owns it, not what ran
+    owner = {RunDir(run_dir).lock, RunDir(run_dir).marker}  # who owns it, not what ran
+    for path in sorted(p for p in run_dir.rglob("*") if p.is_file() and p not in owner):
+        name = str(path.relative_to(run_dir))
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as data:
                 out[name] = {k: data[k] for k in data.files}
@@ -231,6 +234,7 @@ def test_a_restart_drops_the_metrics_line_of_a_run_killed_before_its_checkpoint(
     attempt starts over (``--resume`` does, from config.json) and must not keep that line."""
     run_dir = tmp_path / "run"
     run_dir.mkdir()
+    mark(run_dir, RUN)  # the first file apl writes in a new run folder
     (run_dir / "config.json").write_text(json.dumps(fast_config().to_json()))
     (run_dir / "metrics.jsonl").write_text(json.dumps({"episode": 0, "stale": True}) + "\n")
     resumed = apl_here("learn", "--resume", run_dir, "--json")

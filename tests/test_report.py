@@ -26,6 +26,7 @@ from apl.domains.pickplace1d.world import BLOCKS, COVERS, TARGETS, sample_state
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import AtomDataset, train_classifiers
 from apl.learning.models import Models
+from apl.owned import MARKER
 from apl.registry import Registry
 from apl.report import ReportError, plots, write_report
 from apl.report.curves import Curve, step_values, t_interval
@@ -144,7 +145,7 @@ def test_report_needs_runs(tmp_path: Path) -> None:
 
 def test_report_writes_every_figure_and_table(runs_root: Path, report_dir: Path) -> None:
     out = report_dir
-    names = {p.name for p in out.iterdir()} - {"summary.md"}
+    names = {p.name for p in out.iterdir()} - {"summary.md", MARKER}
     for figure in ("main_results", "failures", "ensemble_ablation", "noisy_transitions",
                    "noisy_labels", "noisy_labels_query_policies", "explorers",
                    "operator_learning"):  # fmt: skip

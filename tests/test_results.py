@@ -147,7 +147,8 @@ def test_report_builds_from_the_results_folder(runs: list[Path], tmp_path: Path)
     results, out = tmp_path / "results", tmp_path / "report"
     for run in runs:
         add(run, results)
-    out.mkdir()
+    out.mkdir()  # an older report's folder (its summary.md), with a README.md of the user's
+    (out / "summary.md").write_text("# Report on 1 run\n")
     (out / "README.md").write_text("kept")
     (out / "noisy_labels.png").write_bytes(b"an older report's figure")
     done = apl_here("report", results, "--out", out)

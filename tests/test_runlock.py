@@ -55,7 +55,8 @@ def test_a_folder_that_is_not_a_run_is_refused_untouched(tmp_path: Path) -> None
     (folder / "sub" / ".thesis.tex.abcd1234.tmp").write_text("draft")
     before = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
     result = apl("learn", *FAST_ARGS, "--config", fast_toml(tmp_path), "--out", folder)
-    assert "holds files that are not an apl run (metrics.jsonl, sub)" in one_line_error(result)
+    line = one_line_error(result)
+    assert "holds files that are not an apl run folder (metrics.jsonl, sub)" in line
     assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
 
 

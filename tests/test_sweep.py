@@ -29,6 +29,8 @@ import pytest
 from distributed import Client
 
 from apl.config import LearnConfig
+from apl.owned import mark
+from apl.runlock import RUN
 from apl.sweep import SweepError, expand, parse_list, parse_seeds, run_cell
 
 APL = [sys.executable, "-m", "apl.cli.main"]
@@ -353,6 +355,7 @@ def test_grid_names_and_seeds_are_checked(tiny_config: Path, tmp_path: Path) -> 
     base = LearnConfig.from_toml(tiny_config).to_json()
     (cell,) = expand(["pickplace1d"], ["main"], [0], base, tmp_path)
     cell.run_dir.mkdir(parents=True)
+    mark(cell.run_dir, RUN)  # a run folder apl made, stopped before its first checkpoint
     (cell.run_dir / "config.json").write_text(json.dumps(cell.config.to_json()))
     assert expand(["pickplace1d"], ["main"], [0], base, tmp_path) == [cell]
     older = cell.config.to_json()

@@ -22,6 +22,11 @@ averaging in :mod:`apl.report.curves`.
 
 summary.md opens with the paper's claims, each with a verdict computed from the runs
 (:mod:`apl.report.claims`), and ends with every cell's wall time.
+
+The folder is apl's own (:mod:`apl.owned`): a new or empty one is marked as a report folder
+before anything is written, and one an earlier build wrote is known by its summary.md's
+first line; any other folder holding files is refused, so no file of the user's is
+overwritten, and only the report's own files are ever deleted from it.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from apl.owned import Kind, claim, refuse_links
 from apl.report import claims, covers, plots, tables
 from apl.report.curves import Curve, curve, step_values, t_interval, write_csv
 from apl.report.runs import RunData, condition_order, load_runs
@@ -48,6 +54,24 @@ OUTCOME_METRICS = ("solved", "execution_failures", "planning_failures")
 BUDGET_SHARES = (0.0, 0.25, 0.5, 1.0)
 FINAL_KEYS = ("transitions", "solved", "tasks", "query_cost", "planning_failures",
               "execution_failures")  # fmt: skip
+
+
+#: the report's summary, and how its first line starts
+SUMMARY = "summary.md"
+_HEADING = b"# Report on "
+
+
+def _legacy_report(folder: Path) -> bool:
+    """A report folder written before the marker: its summary.md starts as a report's."""
+    path = folder / SUMMARY
+    if path.is_symlink() or not path.is_file():
+        return False
+    with path.open("rb") as handle:
+        return handle.read(len(_HEADING)) == _HEADING
+
+
+#: a report folder, the ``--out`` of ``apl report``
+REPORT = Kind("report", "--out", _legacy_report)
 
 
 class ReportError(ValueError):
@@ -74,7 +98,8 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     if not runs:
         where = ", ".join(str(p) for p in paths)
         raise ReportError(f"no run directories (config.json and metrics.jsonl) under {where}")
-    out.mkdir(parents=True, exist_ok=True)
+    claim(out, REPORT)
+    refuse_links(out, [out / name for name in (*WRITTEN, SUMMARY)])
     report = Report(out)
     groups: dict[tuple[str, str], list[RunData]] = {}
     for r in runs:
@@ -146,7 +171,7 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     md.append(_runs_csv(runs, out, report))
     md.append(_wall_times(groups))
     md.append(_METHOD)
-    report.summary = out / "summary.md"
+    report.summary = out / SUMMARY
     report.summary.write_text("\n".join(md))
     _remove_stale(out, report)
     return report
