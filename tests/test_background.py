@@ -137,4 +137,3 @@ def test_a_shared_job_stuck_in_the_child_is_stopped_and_computed_here(
     assert share([lambda: "first", hangs_in_a_child], 2) == ["first", "done here"]
     assert time.monotonic() - start < 60
     assert "sent no result in" in caplog.text
-

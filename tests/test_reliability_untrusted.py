@@ -156,7 +156,7 @@ def test_a_pickle_in_place_of_a_run_file_is_refused_unexecuted(
     (shared_run / name).write_bytes(_malicious_pickle(marker))
     args = ["plan", "--run", shared_run] if command == "plan" else ["learn", "--resume", shared_run]
     error = one_line_error(apl_here(*args))
-    assert f"{shared_run / name}: not " in error, error
+    assert f"{shared_run / name}:1: not UTF-8 text" in error, error
     assert not marker.exists()
 
 
