@@ -18,7 +18,7 @@ import pytest
 import up_fast_downward
 
 from apl.planning.clock import WALL_FACTOR
-from apl.planning.planner import PlanStatus, TaskPlanner
+from apl.planning.planner import PlanResult, PlanStatus, TaskPlanner
 from apl.registry import PluginError, Registry
 from apl.testing import check_planner
 from apl.testing.planners import DOMAIN, SOLVABLE, pigeonhole, validate_plan
@@ -101,6 +101,39 @@ def solve_watching_children(
 @pytest.mark.parametrize("name", [n for n in REGISTRY.names("planners") if n != "command"])
 def test_registered_planner_conforms(name: str) -> None:
     check_planner(REGISTRY.create("planners", name))
+
+
+class _SlowToReturn:
+    """pyperplan, but on the check's pigeonhole task it computes ``cpu_s`` CPU seconds and
+    then waits ``wait_s`` without computing (a process waiting for a busy core) before it
+    reports the timeout."""
+
+    name = "slow-to-return"
+    multi_plan = True
+
+    def __init__(self, cpu_s: float, wait_s: float) -> None:
+        self.inner = REGISTRY.create("planners", "pyperplan")
+        self.cpu_s, self.wait_s = cpu_s, wait_s
+
+    def solve(self, domain: str, problem: str, *, max_plans: int, timeout: float) -> PlanResult:
+        if "pigeonhole" not in problem:
+            return self.inner.solve(domain, problem, max_plans=max_plans, timeout=timeout)
+        start = time.thread_time()
+        while time.thread_time() - start < self.cpu_s:
+            pass
+        time.sleep(self.wait_s)
+        return PlanResult(PlanStatus.TIMEOUT, message="out of time")
+
+
+def test_check_planner_counts_the_cpu_seconds_a_timeout_counts() -> None:
+    """Time spent waiting for a core is not the planner's: 0.2 CPU s and 5.2 s of waiting
+    (more than the 5 s a wall-clock check allowed) passes; 5.5 CPU s fails, as does
+    waiting past the planner's own wall-clock safety net."""
+    check_planner(_SlowToReturn(cpu_s=0.2, wait_s=5.2))
+    with pytest.raises(AssertionError, match=r"check_planner\[timeout\]: .* used 5\.\d CPU s"):
+        check_planner(_SlowToReturn(cpu_s=5.5, wait_s=0.0))
+    with pytest.raises(AssertionError, match=r"of wall clock with a 1 s timeout"):
+        check_planner(_SlowToReturn(cpu_s=0.0, wait_s=WALL_FACTOR + 5))
 
 
 def test_up_prefix_planner_conforms() -> None:
