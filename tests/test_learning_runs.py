@@ -28,9 +28,13 @@ docs/results.md, "Learning runs in the suite"), set below what was measured:
   Blocks at 160 transitions is sensitive to it. Session 19 moved the fits to numpy (a
   change of rounding, which issue 13's learning check of 5 seeds per domain passed;
   docs/performance.md): on the AMD EPYC, 10/20 (query cost 1,281), 2 of the first 5 and
-  5 of the first 10 tasks with valid reference plans. Bars: 10/20, and 4 of the first 10
-  with valid reference plans (10 tasks, so that more plans are validated than the first
-  5 gave).
+  5 of the first 10 tasks with valid reference plans. With the robot's ``fingers``
+  feature 1 open and 0 closed (the default, the authors' values; docs/deviations.md), the
+  AMD EPYC measures 10/20 (query cost 1,056) and 3 of the first 10; with the fingers in
+  metres the same build measures 12/20 and 6 of 10. The seed is an unlucky one for the
+  new feature: seeds 0 and 2 measure 11/20 and 16/20 (4 and 8 of the first 10) with it,
+  10/20 and 1/20 (3 and 1) with the fingers in metres. Bars: 10/20, and 3 of the first 10 with valid
+  reference plans (10 tasks, so that more plans are validated than the first 5 gave).
 
 The plans of the solved tasks are then checked against the *reference* domain: the states
 an executed plan passes through, abstracted by the expert, must be a plan of the
@@ -237,4 +241,4 @@ def test_main_on_blocks_solves_tasks(tmp_path: Path) -> None:
         tmp_path, domain="blocks", approach="main", seed=1, transitions=160, eval_tasks=20
     )
     assert lines[0]["solved"] == 0 and lines[-1]["solved"] >= 10, lines[-1]
-    assert check_solved_plans_on_the_reference_domain(run_dir, "blocks", 10) >= 4
+    assert check_solved_plans_on_the_reference_domain(run_dir, "blocks", 10) >= 3
