@@ -106,6 +106,9 @@ class LearnConfig:
     """Everything that decides a run. Two runs with equal configs give equal metrics."""
 
     domain: str = "pickplace1d"
+    #: the domain plugin's options, e.g. ``{dial = "moving", fingers = "metres"}`` for
+    #: Two Rooms' departures from the authors' setup (docs/deviations.md)
+    domain_options: Mapping[str, Any] = field(default_factory=dict)
     approach: str = "main"
     explorer: str | None = None
     query_policy: str | None = None
@@ -252,8 +255,8 @@ class LearnConfig:
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
-        data["classifier_options"] = dict(self.classifier_options)
-        data["planner_options"] = dict(self.planner_options)
+        for name in _OPTION_TABLES:
+            data[name] = dict(getattr(self, name))
         return data
 
     def replace(self, **changes: Any) -> LearnConfig:
@@ -332,10 +335,22 @@ def _check_types(config: LearnConfig) -> None:
         elif not any(_is(value, kind) for kind in allowed):
             names = " or ".join(_KIND_NAMES.get(k, k.__name__) for k in allowed)
             raise ConfigError(f"{f.name} must be {names}, got {value!r}")
-    for name in ("classifier_options", "planner_options"):
+    for name in _OPTION_TABLES:
         for key in getattr(config, name):
             if not isinstance(key, str):
                 raise ConfigError(f"{name} keys must be strings, got {key!r}")
+
+
+#: the config's tables of a plugin's own options
+_OPTION_TABLES = ("domain_options", "classifier_options", "planner_options")
+
+#: the domain options that give a run an older build made (its config.json has no
+#: ``domain_options``) the domain it was made with: the moving dial and the fingers in
+#: metres, before the domains followed the authors (docs/deviations.md)
+LEGACY_DOMAIN_OPTIONS: dict[str, dict[str, str]] = {
+    "two_rooms": {"dial": "moving", "fingers": "metres"},
+    "blocks": {"fingers": "metres"},
+}
 
 
 def _allowed(hint: Any) -> list[type]:

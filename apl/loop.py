@@ -43,7 +43,7 @@ from apl import checkpoint as ckpt
 from apl import provenance, runfiles
 from apl.abstraction import all_ground_atoms
 from apl.background import BackgroundError, BackgroundMap
-from apl.config import LearnConfig
+from apl.config import LEGACY_DOMAIN_OPTIONS, LearnConfig
 from apl.domain import Domain, split_rng
 from apl.evaluation import TaskOutcome, judge, judge_limit_s, summarize
 from apl.expert import Expert, OracleExpert, initial_examples
@@ -93,11 +93,9 @@ ProgressHook = Callable[[dict[str, Any]], None]
 
 def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     """Assemble a run's parts; every plugin is loaded here, before any work starts."""
-    domain_options = (
-        {"transition_noise": config.transition_noise, "noise_seed": config.seed}
-        if config.transition_noise > 0
-        else {}
-    )
+    domain_options = dict(config.domain_options)
+    if config.transition_noise > 0:
+        domain_options.update(transition_noise=config.transition_noise, noise_seed=config.seed)
     domain: Domain = registry.create("domains", config.domain, **domain_options)
     task_planner: TaskPlanner = registry.create(
         "planners", config.planner, **config.planner_options
@@ -760,6 +758,8 @@ def read_config(run_dir: Path) -> LearnConfig:
         raise RunError(f"{run_dir} is not a run directory (no config.json)")
     runfiles.check_folder(run_dir)
     data = runfiles.read_object(path, "settings")
+    if "domain_options" not in data:  # an older build's run: the domain it was made with
+        data["domain_options"] = LEGACY_DOMAIN_OPTIONS.get(str(data.get("domain")), {})
     return LearnConfig.from_mapping(data, source=str(path))
 
 

@@ -101,6 +101,22 @@ def _safe(name: str) -> str:
     return _UNSAFE.sub("_", name).strip("_.") or "plugin"
 
 
+def _check_domain_options(cell: Path, config: LearnConfig) -> None:
+    """Refuse a run whose domain options differ from those of the other seeds of its
+    cell: a cell's name does not carry them (the study's cells share their domain's), so
+    a seed made on another version of the domain would mix two domains in one line."""
+    for seed in sorted(cell.parent.glob("seed*")):
+        if seed == cell or not RunDir(seed).config.is_file():
+            continue
+        theirs = read_config(seed).domain_options
+        if dict(theirs) != dict(config.domain_options):
+            raise ResultsError(
+                f"{seed} was made with domain options {dict(theirs)}, this run with "
+                f"{dict(config.domain_options)}; give the run the cell's domain options, or "
+                "remake the cell's other seeds"
+            )
+
+
 def cell_path(results: Path, config: LearnConfig) -> Path:
     """``RESULTS/<domain>/<cell>/seed<k>``."""
     return results / config.domain / cell_name(config) / f"seed{config.seed}"
@@ -201,6 +217,7 @@ def add(
     cell = cell_path(results, config)
     if cell.exists() and not replace:
         raise ResultsError(f"{cell} already holds this cell; pass --replace to overwrite it")
+    _check_domain_options(cell, config)
     made = summary(run_dir, config, run.metrics)
     _claim(results, cell)
     cell.parent.mkdir(parents=True, exist_ok=True)
