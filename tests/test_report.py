@@ -243,6 +243,12 @@ def test_query_table_pools_the_main_runs(runs_root: Path, report_dir: Path) -> N
             queries = sum(f["queries_per_predicate"].get(pred, 0) for f in finals)
             assert int(row["queries"]) == queries
             assert float(row["percent"]) == pytest.approx(100 * queries / total, abs=0.01)
+            shares = [
+                100 * f["queries_per_predicate"].get(pred, 0) / f["query_cost"] for f in finals
+            ]
+            assert float(row["mean"]) == pytest.approx(np.mean(shares), abs=0.01)
+            half = stats.t.ppf(0.975, len(shares) - 1) * np.std(shares, ddof=1) / len(shares) ** 0.5
+            assert float(row["ci95"]) == pytest.approx(half, abs=0.01)
     table = (out / "query_percentages.md").read_text()
     assert table.splitlines()[0] == "| domain (runs) | Covers | Holding | HandEmpty | On | Clear |"
     assert "| blocks (2) | – | – | – |" in table

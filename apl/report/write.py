@@ -449,8 +449,9 @@ def _query_table(runs: Sequence[RunData], out: Path, report: Report) -> str:
     tables.write_csv(out / "query_percentages.csv", rows)
     (out / "query_percentages.md").write_text(text)
     report.files += [out / "query_percentages.csv", out / "query_percentages.md"]
-    note = "Share of all queries of the `main` runs (pooled over seeds) asking about each "
-    note += "predicate; – where the domain has no such predicate.\n\n"
+    note = "Share of the `main` runs' queries asking about each predicate: the mean over "
+    note += "runs (seeds) ± the half-width of its 95% t-interval (the paper's Table 1); – where "
+    note += "the domain has no such predicate. The CSV also has the share pooled over runs.\n\n"
     return note + text + "\nData: [query_percentages.csv](query_percentages.csv)\n"
 
 
