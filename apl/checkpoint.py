@@ -28,7 +28,7 @@ from apl.domain import Domain
 from apl.io import atomic_write_text
 from apl.learning.dataset import AtomDataset, Transition
 from apl.learning.sampler_learning import SamplerMemory
-from apl.runfiles import RunFileError, read_json
+from apl.runfiles import RunFileError, are_cost_points, read_json
 from apl.structs import Action, GroundAtom, Object, State
 
 VERSION = 1
@@ -197,18 +197,6 @@ def load(path: Path, domain: Domain) -> Checkpoint:
 
 
 _COUNTERS = ("episode", "transitions", "query_cost", "effect_check_queries", "metrics_lines")
-
-
-def are_cost_points(value: Any) -> bool:
-    """Whether ``value`` is a list of [transitions, query cost] pairs of whole numbers >= 0
-    (``Progress.query_cost_between``, and the metrics line that carries them)."""
-
-    def whole(v: Any) -> bool:
-        return type(v) is int and v >= 0
-
-    return isinstance(value, list) and all(
-        isinstance(point, list) and len(point) == 2 and all(map(whole, point)) for point in value
-    )
 
 
 def _progress(data: Any) -> Progress:

@@ -776,7 +776,7 @@ def read_checked(run_dir: Path) -> tuple[LearnConfig, ckpt.Progress | None]:
     return config, progress
 
 
-def config_digests(run_dir: Path, config: LearnConfig) -> set[str]:
+def _config_digests(run_dir: Path, config: LearnConfig) -> set[str]:
     """The config digests the checkpoint of the run of ``config`` in ``run_dir`` may
     carry: of the config as this build writes it, and of config.json as it stands. They
     differ for a run an older build made, whose config.json lacks keys added since (read
@@ -794,7 +794,7 @@ def config_digests(run_dir: Path, config: LearnConfig) -> set[str]:
 
 def check_config_digest(run_dir: Path, config: LearnConfig, digest: str | None) -> None:
     """Refuse a run whose checkpoint was made with another config than its config.json."""
-    if digest not in config_digests(run_dir, config):
+    if digest not in _config_digests(run_dir, config):
         checkpoint = RunDir(run_dir).checkpoint
         raise RunError(
             f"{RunDir(run_dir).config}: not the config {checkpoint} was made with (it was "

@@ -237,7 +237,7 @@ def metrics_line(value: Any, where: str) -> dict[str, Any]:
         raise RunFileError(
             f"{where}: queries_per_predicate must map predicate names to whole numbers >= 0"
         )
-    if not _cost_points(value.get("query_cost_between", [])):
+    if not are_cost_points(value.get("query_cost_between", [])):
         raise RunFileError(
             f"{where}: query_cost_between must list [transitions, query cost] pairs of whole "
             "numbers >= 0"
@@ -245,7 +245,9 @@ def metrics_line(value: Any, where: str) -> dict[str, Any]:
     return value
 
 
-def _cost_points(value: Any) -> bool:
+def are_cost_points(value: Any) -> bool:
+    """Whether ``value`` is a list of [transitions, query cost] pairs of whole numbers >= 0
+    (``Progress.query_cost_between``, and the metrics line that carries them)."""
     return isinstance(value, list) and all(
         isinstance(p, list) and len(p) == 2 and all(type(v) is int and v >= 0 for v in p)
         for p in value

@@ -1,5 +1,5 @@
 """A run's results do not depend on what else the machine is doing, nor on the process's
-hash seed (issue 16 item 9, issue 47 item 5).
+hash seed.
 
 Two runs of one seed started together on busy cores used to solve different tasks, for
 two reasons: wall-clock limits decided outcomes (now counted in work: the planner's

@@ -1,4 +1,4 @@
-"""apl writes only files it owns (issue 47 items 4 and 10).
+"""apl writes only files it owns.
 
 Every output folder (``--out`` of ``apl learn``, ``apl plan`` and ``apl report``, and
 ``--results`` of ``apl results add`` and ``apl sweep``) is refused in one line when it holds
