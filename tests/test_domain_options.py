@@ -1,8 +1,9 @@
 """The options of Blocks and Two Rooms where the paper is silent (docs/deviations.md).
 
 Two Rooms' dial stays at the dial room's centre unless built with ``dial="moving"``; the
-robot's ``fingers`` feature is 1 open and 0 closed unless built with ``fingers="metres"``.
-Either option changes only what it names: the physics, the tasks' other features and the
+robot's ``fingers`` feature is 1 open and 0 closed unless built with ``fingers="metres"``;
+Blocks' robot pose is the grasp point unless built with ``robot_pose="fixed"``.
+Each option changes only what it names: the physics, the tasks' other features and the
 expert's answers stay the same.
 """
 
@@ -16,6 +17,7 @@ import pytest
 from apl.abstraction import abstract, goal_holds
 from apl.domain import Domain
 from apl.domains.blocks import Blocks
+from apl.domains.blocks import world as blocks_world
 from apl.domains.pybullet_world.tabletop import (
     BLOCK,
     FINGER_FEATURES,
@@ -39,6 +41,7 @@ def built() -> Iterator[dict[str, Domain]]:
     made: dict[str, Domain] = {
         "blocks": REGISTRY.create("domains", "blocks"),
         "blocks/metres": REGISTRY.create("domains", "blocks", fingers="metres"),
+        "blocks/fixed": REGISTRY.create("domains", "blocks", robot_pose="fixed"),
         "two_rooms": REGISTRY.create("domains", "two_rooms"),
         "two_rooms/moving": REGISTRY.create("domains", "two_rooms", dial="moving"),
         "two_rooms/metres": REGISTRY.create("domains", "two_rooms", fingers="metres"),
@@ -146,7 +149,55 @@ def test_the_finger_encoding_changes_the_feature_and_nothing_else(
             assert atoms_u == atoms_m
 
 
-@pytest.mark.parametrize("name", ["blocks/metres", "two_rooms/moving", "two_rooms/metres"])
+def test_blocks_robot_pose_is_the_grasp_point_by_default(built: dict[str, Domain]) -> None:
+    """After a Pick the recorded pose is where the picked block rides; after a Stack or
+    PutOnTable it is CARRY_Z over the spot the hand let go."""
+    domain = built["blocks"]
+    task = domain.sample_tasks("explore", 1, seed=5)[0]
+    state = task.init
+    assert np.array_equal(state[blocks_world.ROBOT_OBJ][:3], blocks_world.HOME)
+    for action in domain.demonstrate(task):
+        state = domain.simulate(state, action)
+        pose = state[blocks_world.ROBOT_OBJ][:3]
+        held = [b for b in state.objects_of(BLOCK) if state[b][3] > 0.5]
+        if held:
+            assert np.array_equal(pose, state[held[0]][:3])
+        else:
+            assert pose[2] == blocks_world.CARRY_Z
+            assert any(
+                np.allclose(pose[:2], state[b][:2], atol=1e-3) for b in state.objects_of(BLOCK)
+            )
+
+
+def test_a_fixed_robot_pose_stays_home_and_changes_nothing_else(built: dict[str, Domain]) -> None:
+    """The same tasks, the same demonstrations and, action for action, the same blocks and
+    expert answers as with the grasp point; only the robot's x, y, z stay at HOME. The
+    demonstrations still solve their tasks."""
+    grasp, fixed = built["blocks"], built["blocks/fixed"]
+    robot = blocks_world.ROBOT_OBJ
+    for split in ("explore", "test"):
+        for task_g, task_f in zip(
+            grasp.sample_tasks(split, 3, seed=3), fixed.sample_tasks(split, 3, seed=3), strict=True
+        ):
+            assert task_g.init.allclose(task_f.init) and task_g.goal == task_f.goal
+            plan = fixed.demonstrate(task_f)
+            assert plan == grasp.demonstrate(task_g)
+            state_g, state_f = task_g.init, task_f.init
+            for action in plan:
+                state_g, state_f = grasp.simulate(state_g, action), fixed.simulate(state_f, action)
+                assert np.array_equal(state_f[robot][:3], blocks_world.HOME)
+                assert state_f[robot][3] == state_g[robot][3]
+                for obj in state_g.objects_of(BLOCK):
+                    assert np.array_equal(state_g[obj], state_f[obj])
+                atoms_g = abstract(state_g, grasp.predicates, grasp.expert_interpretation())
+                atoms_f = abstract(state_f, fixed.predicates, fixed.expert_interpretation())
+                assert atoms_g == atoms_f
+            assert goal_holds(state_f, task_f.goal, fixed.expert_interpretation())
+
+
+@pytest.mark.parametrize(
+    "name", ["blocks/metres", "blocks/fixed", "two_rooms/moving", "two_rooms/metres"]
+)
 def test_each_departure_is_a_whole_domain(built: dict[str, Domain], name: str) -> None:
     check_domain(built[name])
 
@@ -156,6 +207,8 @@ def test_unknown_options_are_refused_with_the_choices() -> None:
         Blocks(fingers="inches")
     with pytest.raises(ValueError, match="dial option 'spinning'; choose one of fixed, moving"):
         TwoRooms(dial="spinning")
+    with pytest.raises(ValueError, match="robot_pose option 'wrist'; choose one of grasp, fixed"):
+        Blocks(robot_pose="wrist")
     assert list(FINGER_FEATURES) == ["unit", "metres"]
     assert finger_feature("unit").is_open(1.0) and not finger_feature("unit").is_open(0.0)
     assert finger_feature("metres").is_open(FINGERS_OPEN)

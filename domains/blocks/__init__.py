@@ -1,9 +1,13 @@
 """Blocks: a Panda builds towers of blocks on a table, in PyBullet (the paper's appendix).
 
-The domain takes one option, ``fingers``: how the robot's ``fingers`` feature encodes the
-gripper, ``"unit"`` (1 open, 0 closed; the default, as in the authors' code) or
-``"metres"`` (the finger joint, 0.04 or 0.0237). See
-:mod:`apl.domains.pybullet_world.tabletop` and docs/deviations.md.
+The domain takes two options, each a choice where the paper is silent (docs/deviations.md):
+
+* ``fingers``: how the robot's ``fingers`` feature encodes the gripper, ``"unit"`` (1 open,
+  0 closed; the default, as in the authors' code) or ``"metres"`` (the finger joint, 0.04
+  or 0.0237); see :mod:`apl.domains.pybullet_world.tabletop`.
+* ``robot_pose``: what the robot's ``x, y, z`` record, ``"grasp"`` (the default: the grasp
+  point, which moves with every action) or ``"fixed"`` (HOME in every state, as the
+  authors' robot pose never changes); see :mod:`.world`.
 """
 
 from __future__ import annotations
@@ -24,17 +28,19 @@ from .world import ROBOT, ROBOT_OBJ, SYMBOLS, BlocksWorld
 class Blocks(PyBulletDomain):
     """The Blocks domain. One PyBullet client per instance (``gui=True`` shows it);
     ``fingers`` names the encoding of the robot's ``fingers`` feature (``"unit"`` or
-    ``"metres"``)."""
+    ``"metres"``), ``robot_pose`` what its ``x, y, z`` record (``"grasp"`` or
+    ``"fixed"``)."""
 
     name = "blocks"
     horizon = 20
 
-    def __init__(self, gui: bool = False, fingers: str = "unit") -> None:
+    def __init__(self, gui: bool = False, fingers: str = "unit", robot_pose: str = "grasp") -> None:
         self.fingers = finger_feature(fingers)
+        self.robot_pose = world.robot_pose(robot_pose)
         super().__init__(gui)
 
     def make_world(self, gui: bool) -> BlocksWorld:
-        return BlocksWorld(gui=gui, fingers=self.fingers)
+        return BlocksWorld(gui=gui, fingers=self.fingers, pose=self.robot_pose)
 
     @property
     def types(self) -> tuple[Type, ...]:

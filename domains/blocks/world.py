@@ -3,11 +3,19 @@
 A Panda stands at the world origin, facing +x, at the height of a table whose top is z = 0.
 Blocks (4.5 cm cubes) are put within the work area x in [0.35, 0.65], y in [-0.25, 0.25];
 ``PutOnTable(u, v)`` maps its normalised pose onto that rectangle. The robot's features are
-the commanded grasp point ``x, y, z`` and ``fingers``, the gripper as the world's
+a pose ``x, y, z`` and ``fingers``, the gripper as the world's
 :class:`~apl.domains.pybullet_world.tabletop.FingerFeature` encodes it (1 open, 0 closed by
-default; the joint value in metres as an option). After
-every controller the hand waits CARRY_Z high over the spot it worked at, above any tower of
-six.
+default; the joint value in metres as an option). After every controller the hand waits
+CARRY_Z high over the spot it worked at, above any tower of six.
+
+The recorded pose is the world's :class:`RobotPose`, chosen where the paper ("x/y/z end
+effector pose") leaves it open:
+
+* ``grasp`` (the default): the commanded grasp point, which moves with every action;
+* ``fixed`` (the authors' code, whose robot pose never changes): HOME in every state. The
+  arm still moves as under ``grasp``; the world takes the hand to be at the held block
+  (a held block rides at the grasp point) or, with the hand empty, at HOME, which no
+  controller depends on (each one reaches its targets from the same rest configuration).
 
 Tasks: demonstration and exploration tasks have 3 or 4 blocks, evaluation tasks 5 or 6,
 all starting in random piles with the hand empty over the table's centre; the goal is a
@@ -16,6 +24,8 @@ demonstrator must solve a task (in the physics) for it to be handed out.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,12 +62,55 @@ def block_objects(n: int) -> list[Object]:
     return [Object(f"b{i}", BLOCK) for i in range(n)]
 
 
+#: the values of the ``robot_pose`` option, default first
+ROBOT_POSES = ("grasp", "fixed")
+
+
+@dataclass(frozen=True)
+class RobotPose:
+    """What a state records as the robot's ``x, y, z``: the grasp point the last controller
+    commanded (``fixed`` False), or HOME in every state (``fixed`` True)."""
+
+    fixed: bool
+
+    def recorded(self, hand: Array) -> Array:
+        """The pose a state records when the hand is at ``hand``."""
+        return HOME.copy() if self.fixed else np.asarray(hand, dtype=float)
+
+    def hand(self, state: State, robot: Object) -> Array:
+        """Where the hand is in ``state``: its recorded pose, or, when the pose is fixed, the
+        held block's centre (where a picked block rides) or HOME with the hand empty."""
+        if not self.fixed:
+            return np.asarray(state[robot][:3], dtype=float)
+        held = [b for b in state.objects_of(BLOCK) if state[b][3] > 0.5]
+        return np.asarray(state[held[0]][:3], dtype=float) if held else HOME.copy()
+
+
+GRASP_POSE = RobotPose(fixed=False)
+
+
+def robot_pose(name: str) -> RobotPose:
+    """The :class:`RobotPose` called ``name``; a ValueError names the choices."""
+    if name not in ROBOT_POSES:
+        raise ValueError(
+            f"unknown robot_pose option {name!r}; choose one of {', '.join(ROBOT_POSES)}"
+        )
+    return RobotPose(fixed=name == "fixed")
+
+
 class BlocksWorld:
     """The PyBullet scene of one Blocks instance: table, Panda and a pool of blocks; states
-    it reads back carry the gripper as ``fingers`` encodes it."""
+    it reads back carry the gripper as ``fingers`` encodes it and the robot's pose as
+    ``pose`` records it."""
 
-    def __init__(self, gui: bool = False, fingers: FingerFeature = UNIT_FINGERS) -> None:
+    def __init__(
+        self,
+        gui: bool = False,
+        fingers: FingerFeature = UNIT_FINGERS,
+        pose: RobotPose = GRASP_POSE,
+    ) -> None:
         self.finger_feature = fingers
+        self.robot_pose = pose
         self.scene = Scene(BLOCK_HALF, gui=gui)
         self.scene.add_box([0.4, 0.5, 0.05], [0.55, 0.0, TABLE.top - 0.05], [0.62, 0.46, 0.32, 1])
         self.scene.add_box([0.12, 0.12, 0.3], [0.0, 0.0, TABLE.top - 0.3], [0.3, 0.3, 0.33, 1])
@@ -73,14 +126,15 @@ class BlocksWorld:
         robots = state.objects_of(ROBOT)
         if len(robots) != 1:
             raise ValueError(f"a Blocks state needs exactly one robot, got {len(robots)}")
-        return self.arm.load_state(state, state[robots[0]][:3])
+        return self.arm.load_state(state, self.robot_pose.hand(state, robots[0]))
 
     def read(self, state: State, blocks: list[Object]) -> State:
         """The state as the scene now has it (objects and their order taken from ``state``)."""
         new = state.copy()
         self.arm.write_blocks(new, blocks)
         (robot,) = state.objects_of(ROBOT)
-        new[robot][:] = [*self.arm.hand, self.finger_feature.value(self.arm.held is None)]
+        pose = self.robot_pose.recorded(self.arm.hand)
+        new[robot][:] = [*pose, self.finger_feature.value(self.arm.held is None)]
         return new
 
     def simulate(self, state: State, action: Action) -> State:
@@ -93,7 +147,7 @@ class BlocksWorld:
         """Load ``state`` and read it straight back: equal to ``state`` if the world holds it."""
         blocks = self.load(state)
         if not self.arm.pose():
-            raise ValueError(f"the hand position {state[ROBOT_OBJ][:3]} is out of reach")
+            raise ValueError(f"the hand position {self.arm.hand} is out of reach")
         return self.read(state, blocks)
 
     def render(self, state: State, size: tuple[int, int] = (480, 360)) -> np.ndarray:
