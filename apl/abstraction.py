@@ -8,6 +8,7 @@ interpretations have the same shape, so ``abstract`` does not care which it is g
 from __future__ import annotations
 
 import functools
+import itertools
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Protocol
 
@@ -38,25 +39,33 @@ def pointwise(holds: Callable[[State, Sequence[Object]], bool]) -> AtomClassifie
     return classify
 
 
-def groundings(predicate: Predicate, objects: Iterable[Object]) -> list[tuple[Object, ...]]:
-    """All tuples of distinct objects that fit the predicate's argument types."""
-    return list(_groundings(predicate.types, tuple(objects)))
+def groundings(
+    predicate: Predicate, objects: Iterable[Object], repeated: bool = False
+) -> list[tuple[Object, ...]]:
+    """All tuples of distinct objects that fit the predicate's argument types; with
+    ``repeated``, every tuple that fits them (``On(b, b)`` too), as ``itertools.product``
+    gives them, in the same order as the distinct ones with the repeated ones among them."""
+    return list(_groundings(predicate.types, tuple(objects), repeated))
 
 
 @functools.lru_cache(maxsize=4096)
 def _groundings(
-    types: tuple[object, ...], objects: tuple[Object, ...]
+    types: tuple[object, ...], objects: tuple[Object, ...], repeated: bool
 ) -> tuple[tuple[Object, ...], ...]:
     """Memoised: every state of a task has the same objects, and abstraction (thousands of
     times per lookahead and refinement) would otherwise enumerate them every time."""
-    return tuple(typed_tuples(types, objects))
+    if not repeated:
+        return tuple(typed_tuples(types, objects))
+    ordered = sorted(objects)
+    return tuple(itertools.product(*([o for o in ordered if o.type == t] for t in types)))
 
 
 def all_ground_atoms(
-    predicates: Iterable[Predicate], objects: Iterable[Object]
+    predicates: Iterable[Predicate], objects: Iterable[Object], repeated: bool = False
 ) -> list[GroundAtom]:
+    """Every ground atom of ``predicates`` over ``objects`` (:func:`groundings`)."""
     objs = sorted(objects)
-    return [GroundAtom(p, combo) for p in predicates for combo in groundings(p, objs)]
+    return [GroundAtom(p, combo) for p in predicates for combo in groundings(p, objs, repeated)]
 
 
 def abstract(

@@ -57,6 +57,13 @@ MAX_SAMPLES = 2000
 #: fires only on a machine over 4x slower (it had, at 46-50 samples, under load)
 GLIB_MAX_SAMPLES = 30
 EXPERTS = ("oracle", "human")
+#: how an exploration episode ends: at the domain's horizon, the paper's h (the explorer
+#: planning again whenever its plan runs out), or with the explorer's first plan, as in
+#: the authors' code
+EPISODE_ENDS = ("horizon", "plan")
+#: which atoms of a visited state the lookahead's score sums the entropy of: all ground
+#: atoms (the paper's Algorithm 1), or those classified true (the authors' code)
+LOOKAHEAD_ATOMS = ("all", "true")
 
 
 class ConfigError(ValueError):
@@ -68,7 +75,7 @@ def _check_counts(config: LearnConfig) -> None:
     for name, value in ((f.name, getattr(config, f.name)) for f in fields(config)):
         if not isinstance(value, int) or isinstance(value, bool):
             continue
-        cap = MAX_TASKS if name in ("eval_tasks", "demos") else MAX_COUNT
+        cap = MAX_TASKS if name in ("eval_tasks", "demos", "explore_tasks") else MAX_COUNT
         if name != "seed" and value > cap:
             raise ConfigError(f"{name} must be at most {cap:,}, got {value:,}")
 
@@ -162,8 +169,28 @@ class LearnConfig:
     expert: str = "oracle"
     label_noise: float = 0.0
     transition_noise: float = 0.0
-    #: cap on episodes; by default budget / horizon, which bounds runs that take no actions
+    #: cap on episodes; by default budget / horizon (budget / max_horizon with
+    #: ``episode_end = "plan"``), which bounds runs that take no actions
     max_episodes: int | None = None
+    #: "horizon": an episode runs up to the domain's horizon (the paper's 3 / 8 / 20
+    #: steps), the explorer planning again whenever its plan runs out; "plan": it ends when
+    #: the explorer's first plan does, at most ``max_horizon`` steps of lookahead (the
+    #: authors' code; apl.explore.explorers)
+    episode_end: str = "horizon"
+    #: 0: each episode starts from a fresh task of the exploration stream (the paper's
+    #: sampled initial state); N: from one of a fixed pool of the stream's first N tasks,
+    #: drawn uniformly with replacement (the authors' code: their 50 training tasks)
+    explore_tasks: int = 0
+    #: whether the atoms queries and the lookahead's score consider include groundings
+    #: with a repeated object (``On(b, b)``, as the authors' code grounds them); operators,
+    #: abstract states and planning ground over distinct objects either way
+    repeated_objects: bool = False
+    #: the atoms of a visited state whose entropy the lookahead sums: "all" (the paper's
+    #: Algorithm 1) or "true", those classified true (the authors' code)
+    lookahead_atoms: str = "all"
+    #: retrain after every this many episodes (the paper: 1; the authors' code: 10), and
+    #: always after the last; evaluations between retrainings use the current models
+    retrain_every: int = 1
     #: seconds one classifier fit may take before the run stops with an error; None: no limit
     fit_timeout: float | None = None
 
@@ -175,15 +202,17 @@ class LearnConfig:
             )
         _choice("approach", self.approach, APPROACHES)
         _choice("expert", self.expert, EXPERTS)
+        _choice("episode_end", self.episode_end, EPISODE_ENDS)
+        _choice("lookahead_atoms", self.lookahead_atoms, LOOKAHEAD_ATOMS)
         for name in ("seed", "transitions", "max_episodes", "sampler_warm_iterations",
-                     "effect_checks"):  # fmt: skip
+                     "effect_checks", "explore_tasks"):  # fmt: skip
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ConfigError(f"{name} must be >= 0, got {value}")
         for name in ("eval_every", "eval_tasks", "demos", "n_abstract", "n_samples",
                      "max_trajs", "max_horizon", "glib_goals", "glib_max_samples",
                      "min_operator_data", "max_samples", "sampler_iterations",
-                     "sampler_restarts", "eval_workers"):  # fmt: skip
+                     "sampler_restarts", "eval_workers", "retrain_every"):  # fmt: skip
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         _check_counts(self)
@@ -231,7 +260,9 @@ class LearnConfig:
         not the paper's, then the three settings the paper varies
         (classifier, label noise, transition noise), then apl's operator filter
         (``min_operator_share``) and effect checks (``effect_checks``), both beyond the
-        paper. Results cells
+        paper, then the authors' settings where the paper's differ (``episode_end``,
+        ``explore_tasks``, ``repeated_objects``, ``lookahead_atoms``, ``retrain_every``).
+        Results cells
         (:func:`apl.results.cell_name`) and report lines
         (:func:`apl.report.runs.condition`) are named from these."""
         found = []
@@ -251,6 +282,22 @@ class LearnConfig:
             found.append(("operator share", f"{self.min_operator_share:g}"))
         if self.effect_checks > 0:
             found.append(("effect checks", str(self.effect_checks)))
+        return found + self._authors_settings()
+
+    def _authors_settings(self) -> list[tuple[str, str]]:
+        """The settings of the authors' code this run takes where the paper says otherwise
+        (docs/deviations.md), as :meth:`departures` pairs."""
+        found = []
+        if self.episode_end != EPISODE_ENDS[0]:
+            found.append(("episode end", self.episode_end))
+        if self.explore_tasks > 0:
+            found.append(("explore tasks", str(self.explore_tasks)))
+        if self.repeated_objects:
+            found.append(("repeated objects", "true"))
+        if self.lookahead_atoms != LOOKAHEAD_ATOMS[0]:
+            found.append(("lookahead atoms", self.lookahead_atoms))
+        if self.retrain_every > 1:
+            found.append(("retrain every", str(self.retrain_every)))
         return found
 
     def to_json(self) -> dict[str, Any]:

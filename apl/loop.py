@@ -2,19 +2,22 @@
 
 Initialisation: scripted demonstrations on the demo tasks, plus one positive and one
 negative labelled atom per predicate; train. Then episodes until the transition budget is
-spent: reset to the next exploration task, and for up to h steps query the expert about the
-current state (the query policy picks the atoms) and take an action (the explorer picks
-it); retrain after every episode (with ``effect_checks``, beyond the paper, then ask about
-the learned operators' effects and retrain again if anything was asked); evaluate on the
-held-out tasks every ``eval_every`` episodes. Evaluation also runs once before exploration,
-at 0 transitions.
+spent: reset to the next exploration task (with ``explore_tasks``, to one of a fixed pool),
+and for up to h steps query the expert about the current state (the query policy picks the
+atoms) and take an action (the explorer picks it; with ``episode_end = "plan"`` the episode
+ends when the explorer's first plan does); retrain after every episode, or every
+``retrain_every`` episodes and after the last (with ``effect_checks``, beyond the paper,
+then ask about the learned operators' effects and retrain again if anything was asked);
+evaluate on the held-out tasks every ``eval_every`` episodes. Evaluation also runs once
+before exploration, at 0 transitions.
 
 The run directory::
 
     config.json        the LearnConfig
     build.json         the apl commit that started it, and each resume's (apl.provenance)
     metrics.jsonl      one line per evaluation
-    checkpoint.json    data, counters and generator states after the last episode
+    checkpoint.json    data, counters and generator states after the last episode that
+                       retrained (every episode, unless ``retrain_every`` is above 1)
     learned/domain.pddl, learned/problems/*.pddl   the current learned operators and tasks
 
 Everything is written atomically, and ``resume`` continues from the checkpoint exactly as
@@ -64,7 +67,7 @@ from apl.registry import KINDS, PluginError, Registry
 from apl.rundir import RunDir
 from apl.runlock import own
 from apl.snapshots import save_snapshot
-from apl.structs import GroundAtom, State
+from apl.structs import GroundAtom, State, Task
 
 log = logging.getLogger(__name__)
 
@@ -270,11 +273,10 @@ class Run:
         self.rng = np.random.default_rng([config.seed, 1])
         self.explore_rng = split_rng(config.seed, "explore")
         self.test_tasks = parts.domain.sample_tasks("test", config.eval_tasks, config.seed)
-        horizon = parts.domain.horizon
         self.max_episodes = (
             config.max_episodes
             if config.max_episodes is not None
-            else math.ceil(config.transitions / horizon)
+            else math.ceil(config.transitions / episode_length(config, parts.domain))
         )
         if config.approach == "no-explore":
             self.max_episodes = 0
@@ -383,14 +385,21 @@ class Run:
         self._deferred = None
 
     def _explore(self, on_progress: ProgressHook | None) -> None:
+        """Episodes, each followed by its retraining (every ``retrain_every`` episodes,
+        and after the last), evaluation and checkpoint. A checkpoint is written only
+        after a retraining: a resumed run rebuilds its models from all the checkpoint's
+        data, which are those models' data only then; a run stopped between retrainings
+        goes on from the last one."""
         while not self._finished():
             self._episode()
-            self.parts.learner.retrain()
-            if self.config.effect_checks and self._check_effects():
-                self.parts.learner.retrain()
             self.progress.episode += 1
-            self._write_learned()
             last = self._finished()
+            retrains = last or self.progress.episode % self.config.retrain_every == 0
+            if retrains:
+                self.parts.learner.retrain()
+                if self.config.effect_checks and self._check_effects():
+                    self.parts.learner.retrain()
+            self._write_learned()
             if last or self.progress.episode % self.config.eval_every == 0:
                 self._settle()  # the evaluation before, and the checkpoint that waits for it
                 self._evaluate()
@@ -399,7 +408,8 @@ class Run:
                     [self.progress.transitions, self.progress.query_cost]
                 )
             self.progress.done = last
-            self._checkpoint()
+            if retrains:
+                self._checkpoint()
             if on_progress is not None:
                 on_progress(self.summary())
         if not self.progress.done:
@@ -420,9 +430,8 @@ class Run:
         queried too, so every state of the episode is one the expert may be asked about."""
         parts = self.parts
         models = parts.learner.require_models()
-        task = parts.domain.sample_task("explore", self.explore_rng)
-        state = task.init
-        atoms = all_ground_atoms(models.predicates, state.objects)
+        state = self._next_task().init
+        atoms = all_ground_atoms(models.predicates, state.objects, self.config.repeated_objects)
         parts.explorer.start(state, models, self.rng)
         for step in range(parts.domain.horizon + 1):
             self._query(state, atoms, models)
@@ -435,6 +444,21 @@ class Run:
             parts.learner.transitions.append(Transition(state, action, nxt))
             self.progress.transitions += 1
             state = nxt
+
+    def _next_task(self) -> Task:
+        """The next episode's task: the exploration stream's next, or with
+        ``explore_tasks`` one of the pool drawn uniformly with replacement (both from the
+        checkpointed ``explore_rng``, so a resumed run draws what the stopped one would)."""
+        if not self.config.explore_tasks:
+            return self.parts.domain.sample_task("explore", self.explore_rng)
+        return self._explore_pool[int(self.explore_rng.integers(self.config.explore_tasks))]
+
+    @functools.cached_property
+    def _explore_pool(self) -> list[Task]:
+        """The fixed pool of ``explore_tasks`` exploration tasks: the first of the seeded
+        exploration stream, drawn once per process (a resumed run draws the same ones)."""
+        config = self.config
+        return self.parts.domain.sample_tasks("explore", config.explore_tasks, config.seed)
 
     def _query(self, state: State, atoms: list[GroundAtom], models: Models) -> None:
         """Ask the expert what the query policy picks."""
@@ -620,6 +644,15 @@ class Run:
             "tasks": last.get("tasks"),
             "done": self.progress.done,
         }
+
+
+def episode_length(config: LearnConfig, domain: Domain) -> int:
+    """The most transitions an episode of the lookahead explorer takes: the domain's
+    horizon, or with ``episode_end = "plan"`` its plan's ``max_horizon`` steps where
+    fewer (the default episode cap is the budget over this)."""
+    if config.episode_end == "plan":
+        return min(domain.horizon, config.max_horizon)
+    return domain.horizon
 
 
 def _counted_metrics(path: Path, counted: int) -> list[str]:

@@ -9,7 +9,8 @@
   trajectory ends when none changes anything. Defaults from the authors' code: 100
   trajectories of length 2, 10 resamples. The paper sums entropy over every ground
   atom (Algorithm 1); the authors' code only over atoms classified true; apl follows the
-  paper.
+  paper unless the config's ``lookahead_atoms`` is "true". With ``repeated_objects`` the
+  atoms scored include groundings with a repeated object, as the authors' code grounds.
 * ``glib`` (GLIB-L1): babble ``n_goals`` goals of one ground atom that does not hold now,
   most novel first (fewest positive labels of its predicate), plan to each with the learned
   models and execute the first plan found; a random action when none is found.
@@ -18,6 +19,11 @@
   once when no goal plan is found, a random action when neither finds one.
 * ``random``: a uniformly random action (controller, objects, parameters).
 * ``none``: no action; the episode ends after the initial state's query.
+
+With the config's ``episode_end = "plan"`` the planning explorers (``lookahead``, ``glib``,
+``hybrid``) end the episode once their first plan is used up, as the authors' lookahead
+episodes do; the random action taken when no plan is found counts as a plan of one action.
+``random`` and ``none`` have no plans, and the loop's horizon ends their episodes.
 
 Explorers are plugins (group ``explorers``): each name above is registered as a factory
 here, called with one keyword argument, ``context`` (an :class:`ExplorerContext`), as a
@@ -113,21 +119,28 @@ class RandomActions:
 
 
 class _PlanFollower:
-    """Shared by the planning explorers: execute a queue of actions, refill when empty."""
+    """Shared by the planning explorers: execute a queue of actions, refill when empty;
+    with ``one_plan``, end the episode (None) instead of planning a second time."""
 
-    def __init__(self, controllers: Sequence[Controller]) -> None:
+    def __init__(self, controllers: Sequence[Controller], one_plan: bool = False) -> None:
         self.controllers = tuple(controllers)
+        self.one_plan = one_plan
         self.queue: list[Action] = []
         self.models: Models | None = None
+        self.planned = False  # whether this episode has planned yet
 
     def start(self, state: State, models: Models, rng: np.random.Generator) -> None:
         self.models = models
         self.queue = []
+        self.planned = False
 
     def next_action(self, state: State, rng: np.random.Generator) -> Action | None:
         if not self.queue:
+            if self.one_plan and self.planned:
+                return None
             assert self.models is not None, "start() must be called before next_action()"
             self.queue = self.plan(state, self.models, rng)
+            self.planned = True
         if not self.queue:
             return random_action(self.controllers, state, rng)
         return self.queue.pop(0)
@@ -145,6 +158,10 @@ class Lookahead(_PlanFollower):
     trajectories, and so the plan, are the same either way. In Blocks most actions have
     no continuous parameters (Pick, Stack), so 73-83% of a late run's lookahead steps
     repeat one; in Two Rooms 25-55%; in PickPlace1D almost none (docs/performance.md).
+
+    A visited state's score sums the entropy of every ground atom, or with ``true_only``
+    of those classified true; ``repeated_objects`` adds the groundings with a repeated
+    object to the atoms scored (both the authors' code's choices).
     """
 
     def __init__(
@@ -155,8 +172,12 @@ class Lookahead(_PlanFollower):
         max_horizon: int = 2,
         max_resamples: int = 10,
         memoize: bool = False,
+        *,
+        one_plan: bool = False,
+        true_only: bool = False,
+        repeated_objects: bool = False,
     ) -> None:
-        super().__init__(controllers)
+        super().__init__(controllers, one_plan)
         if max_trajs < 1 or max_horizon < 1:
             raise ValueError("lookahead needs max_trajs >= 1 and max_horizon >= 1")
         self.simulate = simulate
@@ -164,11 +185,13 @@ class Lookahead(_PlanFollower):
         self.max_horizon = max_horizon
         self.max_resamples = max_resamples
         self.memoize = memoize
+        self.true_only = true_only
+        self.repeated_objects = repeated_objects
         self._steps: dict[tuple[object, ...], _Step] = {}
 
     def plan(self, state: State, models: Models, rng: np.random.Generator) -> list[Action]:
         ground = ground_operators(models.operators, state.objects)
-        atoms = all_ground_atoms(models.predicates, state.objects)
+        atoms = all_ground_atoms(models.predicates, state.objects, self.repeated_objects)
         start = abstract(state, models.predicates, models.interpretation)
         best: list[Action] = []
         best_score = -np.inf
@@ -228,9 +251,15 @@ class Lookahead(_PlanFollower):
             if step.proba is None:
                 step.proba = models.interpretation.proba(state, atoms)
             proba = step.proba
-            score += float(binary_entropy(proba).sum())
+            score += self._score(proba)
             current = frozenset(a for a, p in zip(atoms, proba, strict=True) if p > 0.5)
         return actions, score
+
+    def _score(self, proba: FloatArray) -> float:
+        """A visited state's score: the summed entropy of its atoms, all of them or, with
+        ``true_only``, those whose probability exceeds 0.5."""
+        entropy = binary_entropy(proba)
+        return float((entropy[proba > 0.5] if self.true_only else entropy).sum())
 
 
 @dataclass
@@ -249,8 +278,9 @@ class Glib(_PlanFollower):
         controllers: Sequence[Controller],
         make_planner: Callable[[Models], BilevelPlanner],
         n_goals: int = 10,
+        one_plan: bool = False,
     ) -> None:
-        super().__init__(controllers)
+        super().__init__(controllers, one_plan)
         self.make_planner = make_planner
         self.n_goals = n_goals
 
@@ -298,8 +328,14 @@ class Hybrid(_PlanFollower):
     only memory is which of them planned last, reset by ``start``.
     """
 
-    def __init__(self, controllers: Sequence[Controller], glib: Glib, lookahead: Lookahead) -> None:
-        super().__init__(controllers)
+    def __init__(
+        self,
+        controllers: Sequence[Controller],
+        glib: Glib,
+        lookahead: Lookahead,
+        one_plan: bool = False,
+    ) -> None:
+        super().__init__(controllers, one_plan)
         self.glib = glib
         self.lookahead = lookahead
         self.followed_goal = False  # whether the plan just used up was GLIB's
@@ -318,8 +354,14 @@ class Hybrid(_PlanFollower):
         return self.lookahead.plan(state, models, rng)
 
 
+def _one_plan(config: LearnConfig) -> bool:
+    """Whether an episode ends with its explorer's first plan (``episode_end``)."""
+    return config.episode_end == "plan"
+
+
 def lookahead(*, context: ExplorerContext) -> Lookahead:
-    """The paper's explorer, with the config's ``max_trajs`` and ``max_horizon``."""
+    """The paper's explorer, with the config's ``max_trajs``, ``max_horizon``,
+    ``episode_end``, ``lookahead_atoms`` and ``repeated_objects``."""
     config = context.config
     return Lookahead(
         context.controllers,
@@ -327,19 +369,29 @@ def lookahead(*, context: ExplorerContext) -> Lookahead:
         config.max_trajs,
         config.max_horizon,
         memoize=context.deterministic,
+        one_plan=_one_plan(config),
+        true_only=config.lookahead_atoms == "true",
+        repeated_objects=config.repeated_objects,
     )
 
 
 def glib(*, context: ExplorerContext) -> Glib:
-    """GLIB-L1 with the config's ``glib_goals``, planning with the context's planner."""
-    return Glib(context.controllers, context.make_planner, context.config.glib_goals)
+    """GLIB-L1 with the config's ``glib_goals`` and ``episode_end``, planning with the
+    context's planner."""
+    config = context.config
+    return Glib(context.controllers, context.make_planner, config.glib_goals, _one_plan(config))
 
 
 def hybrid(*, context: ExplorerContext) -> Hybrid:
     """GLIB's goal plans, then lookahead from where they lead, each built as its factory
     builds it, so ``glib_goals``, ``glib_max_samples``, ``glib_timeout``, ``max_trajs`` and
     ``max_horizon`` mean here what they mean there."""
-    return Hybrid(context.controllers, glib(context=context), lookahead(context=context))
+    return Hybrid(
+        context.controllers,
+        glib(context=context),
+        lookahead(context=context),
+        _one_plan(context.config),
+    )
 
 
 def random_actions(*, context: ExplorerContext) -> RandomActions:
