@@ -1,0 +1,106 @@
+"""Tabulate the side-by-side: per-predicate query shares, query cost and solved counts.
+
+Each ``--arm LABEL=GLOB`` names run folders of one arm: apl's (``metrics.jsonl``, one line
+per evaluation) or the authors' through ``predicators_counts.py`` (``cycles.jsonl``, one
+line per cycle). A run's share of a predicate is its queried ground atoms of that
+predicate over all its queried atoms at the run's end, in percent (as Table 1 of apl's
+report counts them); cells give the mean over the arm's seeds with the 95% t half-width,
+then the seeds' own values. Solved counts are read at the first evaluation at or after
+each ``--at`` transition count.
+
+    .venv/bin/python bench/side_by_side/compare.py --at 100,200,300 \\
+        --arm "authors=/tmp/sbs/pred-s*" --arm "apl=/tmp/sbs/apl-default/apl-s*"
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from apl.report.curves import t_interval
+
+
+@dataclass(frozen=True)
+class Run:
+    """One seed's rows: (transitions, cumulative per-predicate counts, cost, solved)."""
+
+    name: str
+    rows: list[tuple[int, dict[str, int], float, float | None]]
+
+    @property
+    def final(self) -> dict[str, int]:
+        return self.rows[-1][1]
+
+    def solved_at(self, transitions: int) -> float | None:
+        """Solved count at the first evaluation at or after ``transitions``."""
+        for t, _, _, solved in self.rows:
+            if t >= transitions and solved is not None:
+                return solved
+        return None
+
+
+def load(folder: Path) -> Run:
+    """Read one run folder of either side."""
+    rows = []
+    apl_side = (folder / "metrics.jsonl").exists()
+    path = folder / ("metrics.jsonl" if apl_side else "cycles.jsonl")
+    for line in path.read_text().splitlines():
+        r = json.loads(line)
+        counts = {k: int(v) for k, v in r["queries_per_predicate"].items()}
+        rows.append((int(r["transitions"]), counts, float(r["query_cost"]), r["solved"]))
+    return Run(folder.name, rows)
+
+
+def _mean_cell(values: list[float], digits: int = 1) -> str:
+    """Mean ± 95% t half-width over seeds, then the seeds' values."""
+    mean, low, _, _ = t_interval(np.array(values, dtype=float).reshape(-1, 1))
+    each = ", ".join(f"{v:.{digits}f}" for v in values)
+    return f"{float(mean[0]):.{digits}f} ± {float(mean[0] - low[0]):.{digits}f} ({each})"
+
+
+def table(arms: dict[str, list[Run]], at: list[int]) -> str:
+    """The comparison as a Markdown table, one column per arm."""
+    preds = sorted({p for runs in arms.values() for r in runs for p in r.final})
+    head = "| | " + " | ".join(f"{a} ({len(r)} seeds)" for a, r in arms.items()) + " |"
+    lines = [head, "|" + " --- |" * (len(arms) + 1)]
+    for p in preds:
+        cells = []
+        for runs in arms.values():
+            shares = [100.0 * r.final.get(p, 0) / max(1, sum(r.final.values())) for r in runs]
+            cells.append(_mean_cell(shares))
+        lines.append(f"| {p} share (%) | " + " | ".join(cells) + " |")
+    cost = [_mean_cell([r.rows[-1][2] for r in runs], 0) for runs in arms.values()]
+    lines.append("| query cost | " + " | ".join(cost) + " |")
+    ends = [", ".join(str(r.rows[-1][0]) for r in runs) for runs in arms.values()]
+    lines.append("| transitions at the end | " + " | ".join(ends) + " |")
+    for t in at:
+        cells = []
+        for runs in arms.values():
+            got = [r.solved_at(t) for r in runs]
+            vals = [float(v) for v in got if v is not None]
+            cells.append(_mean_cell(vals) if len(vals) == len(got) else "n/a")
+        lines.append(f"| solved of 50 at ≥ {t} transitions | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    """Parse the arms and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arm", action="append", required=True, help="LABEL=GLOB")
+    parser.add_argument("--at", default="100,200,300", help="transition counts")
+    args = parser.parse_args()
+    arms: dict[str, list[Run]] = {}
+    for spec in args.arm:
+        label, _, pattern = spec.partition("=")
+        folders = sorted(Path(p) for p in glob.glob(pattern) if Path(p).is_dir())
+        arms[label] = [load(f) for f in folders]
+    print(table(arms, [int(t) for t in args.at.split(",") if t]))
+
+
+if __name__ == "__main__":
+    main()
