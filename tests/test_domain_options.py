@@ -9,6 +9,7 @@ expert's answers stay the same.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 
 import numpy as np
@@ -24,11 +25,16 @@ from apl.domains.pybullet_world.tabletop import (
     FINGERS_CLOSED,
     FINGERS_OPEN,
     finger_feature,
+    tower_goal,
 )
 from apl.domains.two_rooms import TwoRooms
 from apl.domains.two_rooms import world as tr
+from apl.learning.dataset import Transition
+from apl.learning.operator_learning import equal_up_to_renaming, learn_operators
+from apl.planning.bilevel import BilevelPlanner
+from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.registry import Registry
-from apl.structs import Object, State
+from apl.structs import Object, State, Task
 from apl.testing import check_domain
 
 REGISTRY = Registry.discover(use_env=False)
@@ -45,6 +51,7 @@ def built() -> Iterator[dict[str, Domain]]:
         "two_rooms": REGISTRY.create("domains", "two_rooms"),
         "two_rooms/moving": REGISTRY.create("domains", "two_rooms", dial="moving"),
         "two_rooms/metres": REGISTRY.create("domains", "two_rooms", fingers="metres"),
+        "two_rooms/authors": REGISTRY.create("domains", "two_rooms", controllers="authors"),
     }
     yield made
     for domain in made.values():
@@ -195,8 +202,120 @@ def test_a_fixed_robot_pose_stays_home_and_changes_nothing_else(built: dict[str,
             assert goal_holds(state_f, task_f.goal, fixed.expert_interpretation())
 
 
+def _after_demonstration(domain: Domain, task: Task) -> State:
+    state = task.init
+    for action in domain.demonstrate(task):
+        state = domain.simulate(state, action)
+    return state
+
+
+def test_two_rooms_has_the_papers_six_controllers_unless_asked_for_the_authors_seven(
+    built: dict[str, Domain],
+) -> None:
+    paper, authors = built["two_rooms"], built["two_rooms/authors"]
+    assert paper.controllers == tr.CONTROLLERS and len(paper.controllers) == 6
+    assert authors.controllers == (*tr.CONTROLLERS, tr.MOVE_BACK)
+    assert [op.name for op in authors.reference_operators()] == [
+        *(op.name for op in paper.reference_operators()),
+        "MoveDialToTable",
+    ]
+    back = tr.MOVE_BACK.action([tr.ROBOT_OBJ, tr.DIAL_OBJ], [0.0, 0.0, 0.0])
+    task_p = paper.sample_tasks("explore", 1, seed=3)[0]
+    task_a = authors.sample_tasks("explore", 1, seed=3)[0]
+    assert task_p.init.allclose(task_a.init) and task_p.goal == task_a.goal
+    assert paper.demonstrate(task_p) == authors.demonstrate(task_a)
+    with pytest.raises(ValueError, match="no controller 'MoveDialToTable'"):
+        paper.simulate(_after_demonstration(paper, task_p), back)
+
+
+def test_move_dial_to_table_takes_the_robot_back_to_the_table(built: dict[str, Domain]) -> None:
+    """From next to the dial, with the reference sampler's parameters, the base is next to
+    the table again, facing it, and a Pick works there; the blocks and the dial are as they
+    were. Into the table, the move fails and changes nothing."""
+    domain = built["two_rooms/authors"]
+    expert = domain.expert_interpretation()
+    (back,) = [op for op in domain.reference_operators() if op.name == "MoveDialToTable"]
+    robot, dial = tr.ROBOT_OBJ, tr.DIAL_OBJ
+    rng = np.random.default_rng(0)
+    for task in domain.sample_tasks("explore", 3, seed=1):
+        there = _after_demonstration(domain, task)
+        assert expert[tr.NEXT_TO_DIAL](there, [(robot, dial)])[0]
+        params = back.sampler(there, [robot, dial], rng)
+        home = domain.simulate(there, tr.MOVE_BACK.action([robot, dial], list(params)))
+        assert expert[tr.NEXT_TO_TABLE](home, [(robot,)])[0]
+        assert not expert[tr.NEXT_TO_DIAL](home, [(robot, dial)])[0]
+        assert np.allclose(home[robot][:3], tr.STATION + params)
+        for obj in home.objects:
+            if obj != robot:
+                assert np.array_equal(home[obj], there[obj])
+        clear = [b for b in home.objects_of(BLOCK) if home[b][4] > 0.5]
+        picked = domain.simulate(home, tr.SYMBOLS.pick.action([robot, clear[0]], []))
+        assert picked[clear[0]][3] == 1.0
+        into_table = tr.MOVE_BACK.action([robot, dial], [tr.BACK_REACH, 0.0, 0.0])
+        assert domain.simulate(there, into_table).allclose(there)
+
+
+def test_the_way_back_is_learned_as_the_reference_operator_and_plans(
+    built: dict[str, Domain],
+) -> None:
+    """Transitions of MoveDialToTable from next to the dial, with the hand empty after a
+    demonstration and holding a block carried there, give its reference operator
+    (min_data = 1); with it, a tower asked for after the light is set is planned and
+    reached (back to the table, then the block actions), where the paper's six
+    controllers leave no plan."""
+    domain = built["two_rooms/authors"]
+    expert = domain.expert_interpretation()
+    ops = domain.reference_operators()
+    back = ops[-1]
+    robot, dial = tr.ROBOT_OBJ, tr.DIAL_OBJ
+    rng = np.random.default_rng(1)
+    transitions = []
+    for task in domain.sample_tasks("explore", 3, seed=2):
+        empty = _after_demonstration(domain, task)
+        clear = [b for b in task.init.objects_of(BLOCK) if task.init[b][4] > 0.5]
+        carrying = task.init
+        for action in (
+            tr.SYMBOLS.pick.action([robot, clear[0]], []),
+            tr.MOVE.action([robot, dial], [0.0, -0.45, 0.0]),
+        ):
+            carrying = domain.simulate(carrying, action)
+        assert carrying[clear[0]][3] == 1.0
+        for there in (empty, carrying):
+            params = back.sampler(there, [robot, dial], rng)
+            action = tr.MOVE_BACK.action([robot, dial], list(params))
+            transitions.append(Transition(there, action, domain.simulate(there, action)))
+    parts = learn_operators(transitions, domain.predicates, expert, 1)
+    assert equal_up_to_renaming([p.operator for p in parts], [back])
+
+    task = domain.sample_tasks("explore", 1, seed=4)[0]
+    there = _after_demonstration(domain, task)
+    towers = (tower_goal([pile]) for pile in itertools.permutations(there.objects_of(BLOCK)))
+    new_task = Task(there, next(t for t in towers if not goal_holds(there, t, expert)))
+    for name, operators, solvable in (
+        ("two_rooms", built["two_rooms"].reference_operators(), False),
+        ("two_rooms/authors", ops, True),
+    ):
+        planner = BilevelPlanner(
+            domain_name="two_rooms",
+            types=domain.types,
+            predicates=domain.predicates,
+            operators=operators,
+            interpretation=expert,
+            simulate=built[name].simulate,
+            planner=PyperplanPlanner(),
+        )
+        result = planner.plan(new_task, np.random.default_rng(0))
+        assert result.solved is solvable, result.reason
+    assert result.sketch[0].operator.name == "MoveDialToTable"
+    state = there
+    for action in result.actions:
+        state = domain.simulate(state, action)
+    assert goal_holds(state, new_task.goal, expert)
+
+
 @pytest.mark.parametrize(
-    "name", ["blocks/metres", "blocks/fixed", "two_rooms/moving", "two_rooms/metres"]
+    "name",
+    ["blocks/metres", "blocks/fixed", "two_rooms/moving", "two_rooms/metres", "two_rooms/authors"],
 )
 def test_each_departure_is_a_whole_domain(built: dict[str, Domain], name: str) -> None:
     check_domain(built[name])
@@ -209,6 +328,8 @@ def test_unknown_options_are_refused_with_the_choices() -> None:
         TwoRooms(dial="spinning")
     with pytest.raises(ValueError, match="robot_pose option 'wrist'; choose one of grasp, fixed"):
         Blocks(robot_pose="wrist")
+    with pytest.raises(ValueError, match="controllers option 'all'; choose one of paper, authors"):
+        TwoRooms(controllers="all")
     assert list(FINGER_FEATURES) == ["unit", "metres"]
     assert finger_feature("unit").is_open(1.0) and not finger_feature("unit").is_open(0.0)
     assert finger_feature("metres").is_open(FINGERS_OPEN)

@@ -7,6 +7,9 @@ domain takes two options, each a choice where the paper is silent (docs/deviatio
   room's centre in every task; ``"moving"`` draws its position per task.
 * ``fingers``: ``"unit"`` (the default, as in the authors' code) writes the gripper as 1
   open, 0 closed; ``"metres"`` as the finger joint, 0.04 or 0.0237.
+* ``controllers``: ``"paper"`` (the default) gives the paper's six controllers;
+  ``"authors"`` adds the authors' seventh, ``MoveDialToTable``, the way back from the dial
+  room, with its reference operator. The demonstrator never needs it.
 """
 
 from __future__ import annotations
@@ -22,7 +25,6 @@ from apl.structs import Action, Controller, Predicate, Task, Type
 
 from . import expert, reference, world
 from .world import (
-    CONTROLLERS,
     DIAL,
     LIGHT_OFF,
     LIGHT_ON,
@@ -47,21 +49,29 @@ class TwoRooms(PyBulletDomain):
     """The Two Rooms domain. One PyBullet client per instance (``gui=True`` shows it);
     ``dial`` says whether the dial stays put (``"fixed"``) or moves between tasks
     (``"moving"``), ``fingers`` names the encoding of the robot's ``fingers`` feature
-    (``"unit"`` or ``"metres"``)."""
+    (``"unit"`` or ``"metres"``), ``controllers`` the paper's six (``"paper"``) or the
+    authors' seven (``"authors"``)."""
 
     name = "two_rooms"
     horizon = 8
 
-    def __init__(self, gui: bool = False, dial: str = "fixed", fingers: str = "unit") -> None:
+    def __init__(
+        self,
+        gui: bool = False,
+        dial: str = "fixed",
+        fingers: str = "unit",
+        controllers: str = "paper",
+    ) -> None:
         if dial not in DIAL_OPTIONS:
             choices = ", ".join(DIAL_OPTIONS)
             raise ValueError(f"unknown dial option {dial!r}; choose one of {choices}")
         self.moving_dial = dial == "moving"
         self.fingers = finger_feature(fingers)
+        self._controllers = world.controller_set(controllers)
         super().__init__(gui)
 
     def make_world(self, gui: bool) -> TwoRoomsWorld:
-        return TwoRoomsWorld(gui=gui, fingers=self.fingers)
+        return TwoRoomsWorld(gui=gui, fingers=self.fingers, controllers=self._controllers)
 
     @property
     def types(self) -> tuple[Type, ...]:
@@ -73,7 +83,7 @@ class TwoRooms(PyBulletDomain):
 
     @property
     def controllers(self) -> tuple[Controller, ...]:
-        return CONTROLLERS
+        return self._controllers
 
     def sample_task(self, split: str, rng: np.random.Generator) -> Task:
         if split not in ("demo", "explore", "test"):
@@ -108,7 +118,7 @@ class TwoRooms(PyBulletDomain):
         return expert.interpretation(self.fingers)
 
     def reference_operators(self) -> list[Operator]:
-        return reference.operators()
+        return reference.operators(self._controllers)
 
 
 __all__ = ["TwoRooms"]

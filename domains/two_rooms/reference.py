@@ -3,6 +3,8 @@
 The four block operators of Blocks, each also needing ``NextToTable``; MoveTableToDial,
 whose sampler puts the base 0.4–0.5 m from the dial, facing it, inside the dial room; and
 the two dial operators, whose samplers aim the hand at the knob with millimetre noise.
+With the authors' MoveDialToTable controller, its operator too: from next to the dial back
+to next to the table, its sampler the station with the task start's noise.
 """
 
 from __future__ import annotations
@@ -13,14 +15,16 @@ import numpy as np
 
 from apl.domains.pybullet_world.towers import tabletop_operators
 from apl.operators import Operator
-from apl.structs import Array, Object, State, Variable
+from apl.structs import Array, Controller, Object, State, Variable
 
 from .world import (
+    CONTROLLERS,
     DIAL,
     DIAL_ROOM,
     LIGHT_OFF,
     LIGHT_ON,
     MOVE,
+    MOVE_BACK,
     NEXT_TO_DIAL,
     NEXT_TO_TABLE,
     ROBOT,
@@ -46,12 +50,19 @@ def move_sampler(state: State, objects: Sequence[Object], rng: np.random.Generat
     return np.array([0.0, -0.45, 0.0])
 
 
+def back_sampler(state: State, objects: Sequence[Object], rng: np.random.Generator) -> Array:
+    """The table station, with the task start's noise (2 cm, 0.05 rad)."""
+    return rng.uniform(-1.0, 1.0, size=3) * np.array([0.02, 0.02, 0.05])
+
+
 def touch_sampler(state: State, objects: Sequence[Object], rng: np.random.Generator) -> Array:
     """Aim at the top of the knob, with a few millimetres of noise."""
     return rng.normal(0.0, 0.005, size=3)
 
 
-def operators() -> list[Operator]:
+def operators(controllers: tuple[Controller, ...] = CONTROLLERS) -> list[Operator]:
+    """The reference operators of the domain with ``controllers`` (the paper's six by
+    default; with MoveDialToTable among them, its operator is the last)."""
     at_table = NEXT_TO_TABLE.lifted(_ROBOT)
     at_dial = NEXT_TO_DIAL.lifted(_ROBOT, _DIAL)
     hand_empty = SYMBOLS.gripper_open.lifted(_ROBOT)
@@ -86,5 +97,15 @@ def operators() -> list[Operator]:
         (_ROBOT, _DIAL),
         touch_sampler,
     )
+    back = Operator(
+        "MoveDialToTable",
+        (_ROBOT, _DIAL),
+        frozenset({at_dial}),
+        frozenset({at_table}),
+        frozenset({at_dial}),
+        MOVE_BACK,
+        (_ROBOT, _DIAL),
+        back_sampler,
+    )
     blocks = tabletop_operators(SYMBOLS, _ROBOT, frozenset({at_table}))
-    return [*blocks, move, turn_on, turn_off]
+    return [*blocks, move, turn_on, turn_off, *([back] if MOVE_BACK in controllers else [])]

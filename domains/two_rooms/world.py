@@ -29,6 +29,17 @@ work area where it is in Blocks.
   the knob plus (dx, dy, dz); within TURN_RADIUS of the knob they set the level to 1 / 0.
 * ``Pick``, ``Stack``, ``PutOnTable`` are those of Blocks; out of the arm's reach they fail.
 
+These are the paper's six controllers (CONTROLLERS), with no way back from the dial room.
+The authors' playroom also has ``MoveDialToTable``; with ``CONTROLLER_SETS["authors"]``
+(the domain's ``controllers = "authors"``) the world takes a seventh, MOVE_BACK:
+
+* ``MoveDialToTable(robot, dial; dx, dy, drot)`` moves the base to the table station plus
+  (dx, dy), each within BACK_REACH, heading the station's way turned by drot, within
+  BACK_TURN. A kinematic jump like MoveTableToDial: only the end pose is checked, and it
+  fails when the cart would end up in a wall or the table. A held block rides along. The
+  ranges are apl's: of uniformly drawn moves from next to the dial, 56% succeed (the rest
+  run into the table) and 9% end next to the table.
+
 The expert: ``LightOn(d)`` iff the level is at least LIGHT_THRESHOLD (0.5), ``LightOff(d)``
 otherwise; ``NextToTable(r)`` iff the base is within 0.1 m and 0.2 rad of the table
 station; ``NextToDial(r, d)`` iff the dial lies, in the base's frame, 0.3–0.65 m ahead and
@@ -87,10 +98,18 @@ PREDICATES = (*SYMBOLS.predicates, NEXT_TO_TABLE, NEXT_TO_DIAL, LIGHT_ON, LIGHT_
 
 _POSE = (-1.0, -1.0, -np.pi), (1.0, 1.0, np.pi)
 _TOUCH = (-0.1, -0.1, -0.1), (0.1, 0.1, 0.1)
+#: how far MoveDialToTable's end pose may lie from the table station, in metres and radians
+BACK_REACH, BACK_TURN = 0.2, 0.4
+_BACK = (-BACK_REACH, -BACK_REACH, -BACK_TURN), (BACK_REACH, BACK_REACH, BACK_TURN)
 MOVE = Controller("MoveTableToDial", (ROBOT, DIAL), *_POSE)
 TURN_ON = Controller("TurnOnDial", (ROBOT, DIAL), *_TOUCH)
 TURN_OFF = Controller("TurnOffDial", (ROBOT, DIAL), *_TOUCH)
+MOVE_BACK = Controller("MoveDialToTable", (ROBOT, DIAL), *_BACK)
+#: the paper's six controllers
 CONTROLLERS = (*SYMBOLS.controllers, MOVE, TURN_ON, TURN_OFF)
+#: the values of the ``controllers`` option, default first: the paper's six, or the
+#: authors' seven (with MoveDialToTable)
+CONTROLLER_SETS = {"paper": CONTROLLERS, "authors": (*CONTROLLERS, MOVE_BACK)}
 
 ROBOT_OBJ = Object("robot", ROBOT)
 DIAL_OBJ = Object("dial", DIAL)
@@ -124,12 +143,26 @@ def home(robot: Array) -> Array:
     return np.array([x, y, TABLE.top + HOME[2]])
 
 
+def controller_set(name: str) -> tuple[Controller, ...]:
+    """The controllers of the set called ``name``; a ValueError names the choices."""
+    if name not in CONTROLLER_SETS:
+        choices = ", ".join(CONTROLLER_SETS)
+        raise ValueError(f"unknown controllers option {name!r}; choose one of {choices}")
+    return CONTROLLER_SETS[name]
+
+
 class TwoRoomsWorld:
     """The PyBullet scene of one Two Rooms instance; states it reads back carry the gripper
-    as ``fingers`` encodes it."""
+    as ``fingers`` encodes it, and it runs the actions of ``controllers`` only."""
 
-    def __init__(self, gui: bool = False, fingers: FingerFeature = UNIT_FINGERS) -> None:
+    def __init__(
+        self,
+        gui: bool = False,
+        fingers: FingerFeature = UNIT_FINGERS,
+        controllers: tuple[Controller, ...] = CONTROLLERS,
+    ) -> None:
         self.finger_feature = fingers
+        self.controllers = controllers
         self.scene = scene = Scene(BLOCK_HALF, gui=gui)
         scene.add_box([1.3, 3.05, 0.01], [1.0, 2.75, -0.01], [0.85, 0.85, 0.8, 1])
         self.walls = [
@@ -140,7 +173,7 @@ class TwoRoomsWorld:
             )
             for x0, x1, y0, y1 in _WALLS
         ]
-        scene.add_box([0.35, 0.5, 0.2], [1.35, 1.0, 0.2], [0.62, 0.46, 0.32, 1])
+        self.table = scene.add_box([0.35, 0.5, 0.2], [1.35, 1.0, 0.2], [0.62, 0.46, 0.32, 1])
         self.cart = scene.add_box([CART_HALF, CART_HALF, 0.2], [0, 0, 0.2], [0.3, 0.3, 0.33, 1])
         self.pedestal = scene.add_cylinder(
             0.05, POST_HEIGHT, [0, 0, POST_HEIGHT / 2], [0.5, 0.5, 0.5, 1]
@@ -187,13 +220,15 @@ class TwoRoomsWorld:
         return new
 
     def simulate(self, state: State, action: Action) -> State:
-        check_action("Two Rooms", CONTROLLERS, state, action)
+        check_action("Two Rooms", self.controllers, state, action)
         blocks, robot, dial = self.load(state)
         ctrl = action.controller
         if ctrl in SYMBOLS.controllers:
             ok = self.arm.execute(SYMBOLS, action, blocks)
         elif ctrl == MOVE:
             ok = self._move(state[dial], action.params)
+        elif ctrl == MOVE_BACK:
+            ok = self._move_back(action.params)
         else:
             ok = self._turn(state[dial], action.params, on=ctrl == TURN_ON)
         return self.read(state, blocks, robot, dial) if ok else state.copy()
@@ -205,9 +240,17 @@ class TwoRoomsWorld:
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             return False
         rot = wrap(np.arctan2(-dy, -dx) + drot)
-        self._set_base(np.array([x, y, rot]))
+        return self._jump(np.array([x, y, rot]), [*self.walls, self.pedestal])
+
+    def _move_back(self, params: tuple[float, ...]) -> bool:
+        return self._jump(STATION + np.asarray(params, dtype=float), [*self.walls, self.table])
+
+    def _jump(self, base: Array, obstacles: list[int]) -> bool:
+        """Put the base at ``base`` (x, y, rot) with the hand, and a held block, at HOME;
+        False when the cart then overlaps any of ``obstacles``."""
+        self._set_base(base)
         self.arm.move_hand(home(self._base))
-        return not self.scene.penetrates(self.cart, [*self.walls, self.pedestal])
+        return not self.scene.penetrates(self.cart, obstacles)
 
     def _turn(self, dial: Array, params: tuple[float, ...], on: bool) -> bool:
         if self.arm.held is not None:

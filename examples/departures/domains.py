@@ -12,7 +12,8 @@ followed the authors' code:
 
 The authors' choices where apl's defaults keep their own:
 
-* ``blocks_fixed_pose``: Blocks whose robot pose stays at the hand's home point.
+* ``blocks_fixed_pose``: Blocks whose robot pose stays at the hand's home point;
+* ``two_rooms_authors``: Two Rooms with the authors' seventh controller, MoveDialToTable.
 
 Tasks are seeded by split and run seed only, so a seed gives the same tasks here as under
 the registered name but for the option's own change.
@@ -53,3 +54,9 @@ def two_rooms_metres(gui: bool = False) -> TwoRooms:
 def two_rooms_legacy(gui: bool = False) -> TwoRooms:
     """Two Rooms with a moving dial and the fingers in metres."""
     return TwoRooms(gui=gui, dial="moving", fingers="metres")
+
+
+@plugin("domains", "two_rooms_authors")
+def two_rooms_authors(gui: bool = False) -> TwoRooms:
+    """Two Rooms with MoveDialToTable, the way back from the dial room, and its operator."""
+    return TwoRooms(gui=gui, controllers="authors")
