@@ -6,7 +6,10 @@ simplifying assumption that only the arguments matter), then, for each pair of a
 i < j of the same type, their difference s[oi] - s[oj] (:func:`relational_features`). The
 differences are what a relation between two objects of one kind (Blocks' ``On``) depends
 on; without them the MLPs learned shortcuts that fail on larger scenes
-(docs/architecture.md, "Relational input columns").
+(docs/architecture.md, "Relational input columns"). A classifier plugin whose
+``relational`` attribute is false (the neural ensemble's option ``relational = false``)
+is given the concatenated argument features only, as the paper and the authors' code
+do (:class:`RelationalScaling`).
 """
 
 from __future__ import annotations
@@ -58,7 +61,8 @@ def relational_features(X: FloatArray, types: Sequence[Type]) -> FloatArray:
 class RelationalScaling:
     """A classifier plugin whose inputs' relational columns (from column ``start`` on; see
     :func:`relational_features`) are min-max normalised to [0, 1] on its training rows
-    before it sees them; everything else is the wrapped plugin's.
+    before it sees them, or, where the plugin's ``relational`` attribute is false, left
+    out; everything else is the wrapped plugin's.
 
     The relational columns are differences of features (Blocks: of positions, in metres,
     spanning 0.3-0.6), and what a relation depends on is a small part of that range (a
@@ -72,16 +76,22 @@ class RelationalScaling:
         self.plugin = plugin
         self.start = start
 
+    @property
+    def relational(self) -> bool:
+        """Whether the plugin takes the relational columns (unless it says otherwise)."""
+        return bool(getattr(self.plugin, "relational", True))
+
     def fit(self, X: FloatArray, y: NDArray[np.int_]) -> RelationalScaling:
         # a warm-starting plugin continues from its last fit: keep that fit's scaling, so
         # the inputs it continues on mean what they meant (it rescales its own inputs)
-        if not (getattr(self.plugin, "warm_start", False) and hasattr(self, "low_")):
+        warm = getattr(self.plugin, "warm_start", False) and hasattr(self, "low_")
+        if self.relational and not warm:
             self.low_, self.scale_ = column_scaling(X[:, self.start :], 0.0)
-        self.plugin.fit(self._scaled(X), y)  # type: ignore[attr-defined]
+        self.plugin.fit(self._inputs(X), y)  # type: ignore[attr-defined]
         return self
 
     def predict_proba(self, X: FloatArray) -> FloatArray:
-        return np.asarray(self.plugin.predict_proba(self._scaled(X)))  # type: ignore[attr-defined]
+        return np.asarray(self.plugin.predict_proba(self._inputs(X)))  # type: ignore[attr-defined]
 
     def __getattr__(self, name: str) -> object:
         # only reached for what this class lacks: the plugin's member_proba (on scaled
@@ -91,11 +101,14 @@ class RelationalScaling:
             raise AttributeError(name)
         attr = getattr(plugin, name)
         if name == "member_proba" and callable(attr):
-            return lambda X: attr(self._scaled(X))
+            return lambda X: attr(self._inputs(X))
         return attr
 
-    def _scaled(self, X: FloatArray) -> FloatArray:
+    def _inputs(self, X: FloatArray) -> FloatArray:
+        """The plugin's rows: ``X``'s relational columns scaled, or dropped."""
         X = np.array(X, dtype=np.float64)
+        if not self.relational:
+            return X[:, : self.start]
         X[:, self.start :] = (X[:, self.start :] - self.low_) / self.scale_
         return X
 

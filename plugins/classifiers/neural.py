@@ -38,6 +38,13 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
   solved at 15 transitions instead of 45). The relational columns of a predicate with two
   arguments of one type are stretched before they get here
   (:class:`apl.learning.features.RelationalScaling`).
+* relational columns (``relational``): with True (the default) a predicate with two
+  arguments of one type (Blocks' ``On``) gets, after its arguments' features, their
+  differences (:mod:`apl.learning.features`), which the ensemble learns ``On`` from on
+  5-6-block scenes (docs/domains.md); with False it gets the concatenated argument
+  features only, as the paper and the authors' code do. The option is read where the
+  inputs are built (``RelationalScaling``); the ensemble itself fits whatever columns it
+  is given.
 
 Members are trained together: their weights are stacked into (k, ...) arrays and one
 batched matmul per layer runs every member's forward pass (numpy's under L-BFGS, the
@@ -169,7 +176,8 @@ class MLPEnsemble(BinaryClassifier):
       asked about Holding twice as often.
     * ``patience`` / ``min_improvement``: stop once no member's loss has fallen by more
       than ``min_improvement`` for ``patience`` steps.
-    * ``common_per_rare``, ``bootstrap`` and ``min_scale``: see the module's docstring.
+    * ``common_per_rare``, ``bootstrap``, ``min_scale`` and ``relational``: see the
+      module's docstring.
     * ``max_tries``: attempts per member, fresh weights each time, before it is dropped.
     * ``fail_loss`` / ``fail_gap``: a member has failed to train when its final mean loss
       is NaN, when it predicts one class for every example of a two-class training set
@@ -225,6 +233,7 @@ class MLPEnsemble(BinaryClassifier):
         common_per_rare: float | None = None,
         bootstrap: bool = True,
         min_scale: float = 1.0,
+        relational: bool = True,
         random_state: int = 0,
     ) -> None:
         self.n_members = n_members
@@ -247,6 +256,7 @@ class MLPEnsemble(BinaryClassifier):
         self.common_per_rare = common_per_rare
         self.bootstrap = bootstrap
         self.min_scale = min_scale
+        self.relational = relational
         self.random_state = random_state
 
     def check_params(self) -> None:
@@ -263,7 +273,7 @@ class MLPEnsemble(BinaryClassifier):
                 continue
             if isinstance(value, bool) or not isinstance(value, kind):
                 raise ValueError(f"{name} must be {what}, got {value!r}")
-        for name in ("warm_start", "bootstrap"):
+        for name in ("warm_start", "bootstrap", "relational"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.solver not in SOLVERS:
