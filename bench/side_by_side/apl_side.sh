@@ -3,7 +3,8 @@
 #   bench/side_by_side/apl_side.sh OUT_ROOT TRANSITIONS EVAL_EVERY [CONFIG.toml|-] [APL_LEARN_FLAGS...]
 # Each run goes to OUT_ROOT/apl-s<seed> (its log beside it). CONFIG.toml, when given and
 # not "-", is passed with --config, so a preset of the authors' settings is one file;
-# any further arguments go to `apl learn` as they are.
+# any further arguments go to `apl learn` as they are. APL names the `apl` to run (default:
+# this checkout's .venv/bin/apl); PYTHONPATH=CLONE runs a clean clone's code with it.
 set -euo pipefail
 root=$1 transitions=$2 every=$3
 shift 3
@@ -13,7 +14,7 @@ if [ $# -gt 0 ]; then
   shift
 fi
 extra+=("$@")
-apl="$(cd "$(dirname "$0")/../.." && pwd)/.venv/bin/apl"
+apl=${APL:-"$(cd "$(dirname "$0")/../.." && pwd)/.venv/bin/apl"}
 mkdir -p "$root"
 for seed in 0 1 2; do
   nice -n 5 "$apl" learn --domain pickplace1d --approach main --transitions "$transitions" \

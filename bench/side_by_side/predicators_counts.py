@@ -13,6 +13,11 @@ one JSON line per online-learning cycle to ``--out``:
   cycle only with ``--eval-offline``); other cycles skip it, which changes no learning
   (it only shifts the seeds their planner draws at evaluation).
 
+A fourth wrap is for speed only: their MLP training writes the best weights so far to a
+temporary file with ``torch.save`` at every improving iteration (nearly every one) and
+reads them back at the end; ``--memory-checkpoints`` (on by default) keeps that copy in
+memory instead, which gives the same weights and cuts a fit's time by two to four here.
+
 Every other setting is the paper's runs' (their ``scripts/configs/interactive_learning.yaml``,
 ``main`` on ``cover``), except the caps given on the command line. Run it with their
 venv's Python; it sets ``PYTHONHASHSEED=0`` (their ``main`` asserts it) by re-executing
@@ -62,6 +67,12 @@ def _parse() -> argparse.Namespace:
     parser.add_argument(
         "--eval-offline", action="store_true", help="evaluate before the first cycle too"
     )
+    parser.add_argument(
+        "--memory-checkpoints",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="keep their best-weights checkpoint in memory rather than in a temporary file",
+    )
     parser.add_argument("--out", type=Path, required=True, help="run folder")
     parser.add_argument(
         "extra", nargs="*", help="more of their flags, as NAME=VALUE, overriding the paper's"
@@ -83,6 +94,7 @@ class Counts:
         self.start = time.perf_counter()
         self.evaluate_now = False  # set before the first cycle by main()
         self.eval_s = 0.0
+        self.explore_s = 0.0
 
     def due(self, before: int) -> bool:
         """Whether the cycle that took transitions from ``before`` to now evaluates."""
@@ -100,10 +112,35 @@ class Counts:
             "queries_per_predicate": dict(sorted(self.per_predicate.items())),
             "solved": solved,
             "eval_s": round(self.eval_s, 1),
+            "explore_s": round(self.explore_s, 1),
             "elapsed_s": round(time.perf_counter() - self.start, 1),
         }
         with self.path.open("a") as f:
             f.write(json.dumps(row) + "\n")
+
+
+def _memory_checkpoints() -> None:
+    """Make their ``ml_models`` save and load its best-weights checkpoint in memory."""
+    from predicators import ml_models  # type: ignore[import-not-found]
+
+    store: dict[str, dict[str, Any]] = {}
+    torch = ml_models.torch
+
+    class _Torch:
+        """Their module's ``torch``, with ``save``/``load`` of a state dict by file name."""
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(torch, name)
+
+        @staticmethod
+        def save(state: dict[str, Any], name: str) -> None:
+            store[name] = {k: v.detach().clone() for k, v in state.items()}
+
+        @staticmethod
+        def load(name: str) -> dict[str, Any]:
+            return store.pop(name)
+
+    ml_models.torch = _Torch()
 
 
 def _install(counts: Counts) -> Any:
@@ -126,7 +163,9 @@ def _install(counts: Counts) -> Any:
     generate = pmain._generate_interaction_results
 
     def counted_generate(env: Any, teach: Any, requests: Any, cycle_num: Any = None) -> Any:
+        start = time.perf_counter()
         results, cost = generate(env, teach, requests, cycle_num)
+        counts.explore_s = time.perf_counter() - start
         before = counts.transitions
         counts.transitions += sum(len(r.actions) for r in results)
         counts.cycle = cycle_num
@@ -189,6 +228,8 @@ def main() -> None:
     sys.path.insert(0, str(args.predicators.resolve()))
     os.chdir(args.predicators.resolve())  # their code finds its assets relative to here
     pmain = _install(counts)
+    if args.memory_checkpoints:
+        _memory_checkpoints()
     sys.argv = ["predicators/main.py"] + [x for k, v in flags.items() for x in (f"--{k}", v)]
     pmain.main()
 
