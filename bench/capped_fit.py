@@ -40,7 +40,7 @@ def main() -> None:
     wall, cpu = [], []
     with single_thread():
         for attempt in range(args.repeats + 1):
-            model = MLPEnsemble(random_state=3, tol=5e-324, n_jobs=args.n_jobs)
+            model = MLPEnsemble(random_state=3, tol=0.0, n_jobs=args.n_jobs)
             start, start_cpu = time.perf_counter(), _cpu()
             model.fit(X, y)
             if attempt:  # the first fit warms torch up

@@ -128,7 +128,7 @@ def test_out_of_range_values_are_refused(
         ("[classifier_options]\nmax_itr = 5\n", "unexpected keyword argument 'max_itr'; "
          "did you mean 'max_iter'?"),
         ("[classifier_options]\nhidden = [-1]\n", "hidden must list layer widths >= 1"),
-        ("[classifier_options]\ntol = 0\n", "tol must be > 0"),
+        ("[classifier_options]\ntol = -1\n", "tol must be >= 0"),
         ('classifier = "forest"\n[classifier_options]\nn_estimator = 5\n',
          "did you mean 'n_estimators'?"),
         ('classifier = "sklearn:sklearn.svm.SVC"\n[classifier_options]\ngama = 1.0\n',

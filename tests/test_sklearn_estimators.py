@@ -90,12 +90,12 @@ def test_the_constructor_takes_any_value_and_apl_refuses_bad_ones_before_a_run(
 ) -> None:
     """scikit-learn's rule (no validation in __init__) against apl's (bad options stop a
     run before it starts): the factory apl builds calls check_params on its first instance."""
-    odd = MLPEnsemble(hidden=[-1], tol=0)
+    odd = MLPEnsemble(hidden=[-1], tol=-1)
     assert clone(odd).get_params()["hidden"] == [-1]
     with pytest.raises(ValueError, match="hidden must list layer widths >= 1"):
         odd.fit(*_data())
-    with pytest.raises(ValueError, match="tol must be > 0"):
-        classifier_factory(registry, "ensemble", tol=0)
+    with pytest.raises(ValueError, match="tol must be >= 0"):
+        classifier_factory(registry, "ensemble", tol=-1)
     with pytest.raises(ValueError, match="random_state must be an int"):
         MLPEnsemble(random_state=None).fit(*_data())
     with pytest.raises(PluginError, match="options set 'random_state', which apl sets itself"):

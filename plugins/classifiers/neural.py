@@ -173,7 +173,8 @@ class MLPEnsemble(BinaryClassifier):
       0.034 nats); an example out of some bags can stay uncertain. Fits of predicates
       that are easy to separate stop after a few hundred steps. A looser rule, mean
       loss below 0.01, left members so unsure of easy examples that the entropy policy
-      asked about Holding twice as often.
+      asked about Holding twice as often. 0 turns the rule off, as the authors' code
+      has it: a fit then runs to ``max_iter`` or ``patience``.
     * ``patience`` / ``min_improvement``: stop once no member's loss has fallen by more
       than ``min_improvement`` for ``patience`` steps.
     * ``common_per_rare``, ``bootstrap``, ``min_scale`` and ``relational``: see the
@@ -285,8 +286,8 @@ class MLPEnsemble(BinaryClassifier):
             raise ValueError(f"hidden must list layer widths >= 1, got {self.hidden!r}")
         if min(self.history, self.batch_rows, self.n_jobs) < 1 or self.split_rows < 0:
             raise ValueError("history, batch_rows and n_jobs must be at least 1, split_rows >= 0")
-        if not 0 < self.tol < math.inf:
-            raise ValueError(f"tol must be > 0, got {self.tol}")
+        if not 0 <= self.tol < math.inf:
+            raise ValueError(f"tol must be >= 0, got {self.tol}")
         for name in ("learning_rate", "min_scale"):  # a zero learning rate: no learning
             if not 0 <= getattr(self, name) < math.inf:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
