@@ -80,7 +80,7 @@ def _config(
 ) -> LearnConfig:
     """``config`` as a LearnConfig, with ``keys`` put over it."""
     if isinstance(config, str | Path):
-        base = LearnConfig.from_toml(Path(config)).to_json()
+        base = LearnConfig.read_toml(Path(config))
     elif isinstance(config, LearnConfig):
         base = config.to_json()
     else:

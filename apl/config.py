@@ -23,6 +23,7 @@ from typing import Any
 
 from apl.inputs import InputError, read_input
 from apl.io import FOLDER_NAME_RULE, is_folder_name
+from apl.profiles import PROFILES, profile_keys, under
 
 #: approach -> (explorer, query policy); "no-explore" learns from the initial data only
 APPROACHES: dict[str, tuple[str, str]] = {
@@ -193,6 +194,10 @@ class LearnConfig:
     retrain_every: int = 1
     #: seconds one classifier fit may take before the run stops with an error; None: no limit
     fit_timeout: float | None = None
+    #: the preset of keys the config was built on (apl.profiles): "authors" takes the
+    #: authors' code's side of every departure that is an option; None: apl's defaults.
+    #: :meth:`from_mapping` lays it under the keys given, which win
+    profile: str | None = None
 
     def __post_init__(self) -> None:
         _check_types(self)
@@ -204,6 +209,8 @@ class LearnConfig:
         _choice("expert", self.expert, EXPERTS)
         _choice("episode_end", self.episode_end, EPISODE_ENDS)
         _choice("lookahead_atoms", self.lookahead_atoms, LOOKAHEAD_ATOMS)
+        if self.profile is not None:
+            _choice("profile", self.profile, PROFILES)
         for name in ("seed", "transitions", "max_episodes", "sampler_warm_iterations",
                      "effect_checks", "explore_tasks"):  # fmt: skip
             value = getattr(self, name)
@@ -265,7 +272,7 @@ class LearnConfig:
         Results cells
         (:func:`apl.results.cell_name`) and report lines
         (:func:`apl.report.runs.condition`) are named from these."""
-        found = []
+        found = [("profile", self.profile)] if self.profile is not None else []
         if self.explorer_departs:
             found.append(("explorer", self.explorer_name))
         if self.query_policy_departs:
@@ -282,7 +289,17 @@ class LearnConfig:
             found.append(("operator share", f"{self.min_operator_share:g}"))
         if self.effect_checks > 0:
             found.append(("effect checks", str(self.effect_checks)))
-        return found + self._authors_settings()
+        found += self._authors_settings()
+        if self.profile is None:
+            return found
+        own = LearnConfig.from_mapping(
+            {"profile": self.profile, "domain": self.domain, "approach": self.approach}
+        )
+        return [pair for pair in found if pair[0] == "profile" or pair not in own._unprofiled()]
+
+    def _unprofiled(self) -> list[tuple[str, str]]:
+        """:meth:`departures` as if no profile were named: what the profile's own keys set."""
+        return replace(self, profile=None).departures()
 
     def _authors_settings(self) -> list[tuple[str, str]]:
         """The settings of the authors' code this run takes where the paper says otherwise
@@ -314,6 +331,9 @@ class LearnConfig:
         """Build from a mapping, refusing unknown keys with the closest valid one; the keys
         of an older build's config (a committed study cell's) are read as what they became."""
         data = _upgraded(data, source)
+        if isinstance(data.get("profile"), str) and data["profile"] in PROFILES:
+            domain = data.get("domain", cls.domain)
+            data = under(profile_keys(data["profile"], str(domain)), data)
         valid = {f.name for f in fields(cls)}
         for key in data:
             if key not in valid:
@@ -327,6 +347,12 @@ class LearnConfig:
 
     @classmethod
     def from_toml(cls, path: Path) -> LearnConfig:
+        return cls.from_mapping(cls.read_toml(path), source=str(path))
+
+    @classmethod
+    def read_toml(cls, path: Path) -> dict[str, Any]:
+        """The keys a TOML config file gives, checked as a config; a command puts its own
+        flags over them, and a ``profile`` the file names goes under both."""
         try:
             data = tomllib.loads(read_input(path).decode("utf-8"))
         except InputError as err:
@@ -338,7 +364,8 @@ class LearnConfig:
             raise ConfigError(f"{path}:{line}: not TOML: not UTF-8 text ({err.reason})") from None
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"{path}: not valid TOML: {err}") from None
-        return cls.from_mapping(data, source=str(path))
+        cls.from_mapping(data, source=str(path))
+        return dict(_upgraded(data, str(path)))
 
 
 #: keys that configs written before 18 December 2026 have (the study's committed cells),

@@ -21,6 +21,7 @@ from .options import (
     from_command_line,
     learn_option,
     plugin_choice,
+    profile_option,
     with_planner_flags,
 )
 
@@ -28,7 +29,7 @@ from .options import (
 _KEYS = {k: k for k in ("domain", "approach", "explorer", "query_policy", "classifier",
                         "planner", "seed", "transitions", "eval_every", "eval_tasks", "timeout",
                         "n_abstract", "n_samples", "max_samples", "max_episodes", "label_noise",
-                        "transition_noise", "expert")}  # fmt: skip
+                        "transition_noise", "expert", "profile")}  # fmt: skip
 
 
 @app.command()
@@ -73,6 +74,7 @@ def learn(
         "transition_noise", help="Std of placed-block noise, PickPlace1D."
     ),
     expert: str = learn_option("expert", **fixed_choice(EXPERTS, "Expert")),
+    profile: str | None = profile_option(),
     config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
     out: Path = typer.Option(
         None, show_default="runs/DOMAIN-APPROACH-sSEED", help="Run directory."
@@ -98,7 +100,7 @@ def learn(
             )
         cfg, run_dir = None, resume
     else:
-        base = LearnConfig.from_toml(config).to_json() if config is not None else {}
+        base = LearnConfig.read_toml(config) if config is not None else {}
         cfg = LearnConfig.from_mapping(with_planner_flags(ctx, {**base, **given}))
         run_dir = out or Path("runs") / f"{cfg.domain}-{cfg.approach}-s{cfg.seed}"
     if trust_run and resume is None:

@@ -18,6 +18,7 @@ from typing import Any
 import typer
 
 from apl.config import LearnConfig
+from apl.profiles import PROFILES
 from apl.registry import FALLBACK_PREFIX, PREFIXES, PluginError, Registry
 
 Completer = Callable[[typer.Context, str], list[str]]
@@ -86,6 +87,15 @@ def from_command_line(ctx: typer.Context, keys: Mapping[str, str]) -> dict[str, 
         for param, key in keys.items()
         if getattr(sources[param], "name", "DEFAULT") != "DEFAULT"
     }
+
+
+def profile_option() -> Any:
+    """``--profile``: a preset of config keys under the others (apl.profiles)."""
+    return learn_option(
+        "profile",
+        show_default="apl's defaults",
+        **fixed_choice(PROFILES, "Preset of keys under --config's and the flags'"),
+    )
 
 
 #: the planner options that have flags of their own (``--planner-command``,

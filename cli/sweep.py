@@ -24,6 +24,7 @@ from .options import (
     learn_option,
     plugin_choice,
     plugin_names,
+    profile_option,
     with_planner_flags,
 )
 
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
 
 #: sweep's parameters that set LearnConfig keys, each named as its key
 _KEYS = ("transitions", "eval_every", "eval_tasks", "max_episodes", "explorer", "query_policy",
-         "classifier", "planner", "label_noise", "transition_noise")  # fmt: skip
+         "classifier", "planner", "label_noise", "transition_noise", "profile")  # fmt: skip
 
 
 @app.command()
@@ -91,6 +92,7 @@ def sweep(
     transition_noise: float = learn_option(
         "transition_noise", help="Std of placed-block noise, PickPlace1D."
     ),
+    profile: str | None = profile_option(),
     config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
     plugins: list[Path] = PluginsOption,
 ) -> None:
@@ -113,7 +115,7 @@ def sweep(
     )
 
     given = from_command_line(ctx, {k: k for k in _KEYS})
-    base: dict[str, Any] = LearnConfig.from_toml(config).to_json() if config is not None else {}
+    base: dict[str, Any] = LearnConfig.read_toml(config) if config is not None else {}
     cells = expand(
         parse_list("domain", domains),
         parse_list("approach", approaches),
