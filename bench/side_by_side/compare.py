@@ -6,9 +6,9 @@ line per cycle). A run's share of a predicate is its queried ground atoms of tha
 predicate over all its queried atoms at the run's end, in percent (as Table 1 of apl's
 report counts them); cells give the mean over the arm's seeds with the 95% t half-width,
 then the seeds' own values. Solved counts are read at the first evaluation at or after
-each ``--at`` transition count.
+each ``--at`` transition count, and query costs at the first line at or after it.
 
-    .venv/bin/python bench/side_by_side/compare.py --at 100,200,300 \\
+    .venv/bin/python bench/side_by_side/compare.py --at 100,200,300 --cost-at 20,100 \\
         --arm "authors=/tmp/sbs/pred-s*" --arm "apl=/tmp/sbs/apl-default/apl-s*"
 """
 
@@ -35,6 +35,13 @@ class Run:
     @property
     def final(self) -> dict[str, int]:
         return self.rows[-1][1]
+
+    def cost_at(self, transitions: int) -> float | None:
+        """Query cost at the first line at or after ``transitions``."""
+        for t, _, cost, _ in self.rows:
+            if t >= transitions:
+                return cost
+        return None
 
     def solved_at(self, transitions: int) -> float | None:
         """Solved count at the first evaluation at or after ``transitions``."""
@@ -63,7 +70,7 @@ def _mean_cell(values: list[float], digits: int = 1) -> str:
     return f"{float(mean[0]):.{digits}f} ± {float(mean[0] - low[0]):.{digits}f} ({each})"
 
 
-def table(arms: dict[str, list[Run]], at: list[int]) -> str:
+def table(arms: dict[str, list[Run]], at: list[int], cost_at: list[int]) -> str:
     """The comparison as a Markdown table, one column per arm."""
     preds = sorted({p for runs in arms.values() for r in runs for p in r.final})
     head = "| | " + " | ".join(f"{a} ({len(r)} seeds)" for a, r in arms.items()) + " |"
@@ -76,6 +83,13 @@ def table(arms: dict[str, list[Run]], at: list[int]) -> str:
         lines.append(f"| {p} share (%) | " + " | ".join(cells) + " |")
     cost = [_mean_cell([r.rows[-1][2] for r in runs], 0) for runs in arms.values()]
     lines.append("| query cost | " + " | ".join(cost) + " |")
+    for t in cost_at:
+        cells = []
+        for runs in arms.values():
+            got = [r.cost_at(t) for r in runs]
+            vals = [float(v) for v in got if v is not None]
+            cells.append(_mean_cell(vals, 0) if len(vals) == len(got) else "n/a")
+        lines.append(f"| query cost at ≥ {t} transitions | " + " | ".join(cells) + " |")
     ends = [", ".join(str(r.rows[-1][0]) for r in runs) for runs in arms.values()]
     lines.append("| transitions at the end | " + " | ".join(ends) + " |")
     for t in at:
@@ -92,14 +106,17 @@ def main() -> None:
     """Parse the arms and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arm", action="append", required=True, help="LABEL=GLOB")
-    parser.add_argument("--at", default="100,200,300", help="transition counts")
+    parser.add_argument("--at", default="100,200,300", help="transition counts of solved")
+    parser.add_argument("--cost-at", default="", help="transition counts of query cost")
     args = parser.parse_args()
     arms: dict[str, list[Run]] = {}
     for spec in args.arm:
         label, _, pattern = spec.partition("=")
         folders = sorted(Path(p) for p in glob.glob(pattern) if Path(p).is_dir())
         arms[label] = [load(f) for f in folders]
-    print(table(arms, [int(t) for t in args.at.split(",") if t]))
+    at = [int(t) for t in args.at.split(",") if t]
+    cost_at = [int(t) for t in args.cost_at.split(",") if t] or at
+    print(table(arms, at, cost_at))
 
 
 if __name__ == "__main__":
