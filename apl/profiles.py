@@ -24,12 +24,12 @@ AUTHORS_ALPHA = 0.05 * math.log(2)
 #: the authors' settings of apl's run keys (docs/deviations.md gives each item)
 _AUTHORS: dict[str, Any] = {
     "alpha": AUTHORS_ALPHA,  # item 6a
-    # items 3, 7, 8, 9: members by initialisation on every row, negatives balanced,
-    # every column min-max scaled, Adam at 1e-3 for up to 100,000 steps, patience 5,000
+    # items 3 and 7: members differ by initialisation only, each on every row (the
+    # paper's runs set mlp_classifier_balance_data off, item 8, and scale a column only
+    # where its range exceeds 1, apl's min_scale, item 9); Adam at 1e-3 for up to
+    # 100,000 steps with a patience of 5,000
     "classifier_options": {
         "bootstrap": False,
-        "common_per_rare": 1,
-        "min_scale": 0.0,
         "solver": "adam",
         "max_iter": 100_000,
         "patience": 5_000,
