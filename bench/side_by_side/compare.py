@@ -64,7 +64,9 @@ def load(folder: Path) -> Run:
 
 
 def _mean_cell(values: list[float], digits: int = 1) -> str:
-    """Mean ± 95% t half-width over seeds, then the seeds' values."""
+    """Mean ± 95% t half-width over seeds, then the seeds' values (one seed: its value)."""
+    if len(values) == 1:
+        return f"{values[0]:.{digits}f}"
     mean, low, _, _ = t_interval(np.array(values, dtype=float).reshape(-1, 1))
     each = ", ".join(f"{v:.{digits}f}" for v in values)
     return f"{float(mean[0]):.{digits}f} ± {float(mean[0] - low[0]):.{digits}f} ({each})"
