@@ -72,10 +72,14 @@ def _mean_cell(values: list[float], digits: int = 1) -> str:
     return f"{float(mean[0]):.{digits}f} ± {float(mean[0] - low[0]):.{digits}f} ({each})"
 
 
+def _label(arm: str, seeds: int) -> str:
+    return f"{arm} ({seeds} seed{'' if seeds == 1 else 's'})"
+
+
 def table(arms: dict[str, list[Run]], at: list[int], cost_at: list[int]) -> str:
     """The comparison as a Markdown table, one column per arm."""
     preds = sorted({p for runs in arms.values() for r in runs for p in r.final})
-    head = "| | " + " | ".join(f"{a} ({len(r)} seeds)" for a, r in arms.items()) + " |"
+    head = "| | " + " | ".join(_label(a, len(r)) for a, r in arms.items()) + " |"
     lines = [head, "|" + " --- |" * (len(arms) + 1)]
     for p in preds:
         cells = []
