@@ -26,7 +26,7 @@ from apl.structs import Task
 from tests.test_loop import metrics, small
 
 #: the new keys with the value that takes the authors' side
-AUTHORS = {
+AUTHORS: dict[str, Any] = {
     "episode_end": "plan",
     "explore_tasks": 3,
     "repeated_objects": True,
@@ -133,7 +133,12 @@ def test_episodes_start_from_a_fixed_pool_of_exploration_tasks(tmp_path: Path) -
     run = _run(config, tmp_path / "pool")
     starts: list[Task] = []
     draw = run._next_task
-    run._next_task = lambda: starts.append(draw()) or starts[-1]  # type: ignore[method-assign]
+
+    def recorded() -> Task:
+        starts.append(draw())
+        return starts[-1]
+
+    run._next_task = recorded  # type: ignore[method-assign]
     run.start()
     run.explore()
     stream = run.parts.domain.sample_tasks("explore", 3, config.seed)

@@ -235,6 +235,7 @@ def test_move_dial_to_table_takes_the_robot_back_to_the_table(built: dict[str, D
     domain = built["two_rooms/authors"]
     expert = domain.expert_interpretation()
     (back,) = [op for op in domain.reference_operators() if op.name == "MoveDialToTable"]
+    assert back.sampler is not None
     robot, dial = tr.ROBOT_OBJ, tr.DIAL_OBJ
     rng = np.random.default_rng(0)
     for task in domain.sample_tasks("explore", 3, seed=1):
@@ -267,6 +268,7 @@ def test_the_way_back_is_learned_as_the_reference_operator_and_plans(
     expert = domain.expert_interpretation()
     ops = domain.reference_operators()
     back = ops[-1]
+    assert back.sampler is not None
     robot, dial = tr.ROBOT_OBJ, tr.DIAL_OBJ
     rng = np.random.default_rng(1)
     transitions = []

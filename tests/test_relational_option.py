@@ -10,6 +10,7 @@ the paper and the authors' code do. Rows are built the same way either way
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -26,7 +27,7 @@ from apl.registry import Registry
 
 REGISTRY = Registry.discover(use_env=False)
 #: a small ensemble, so that the fits stay quick; the option is what the tests vary
-SMALL = {"n_members": 3, "max_iter": 50, "hidden": [8]}
+SMALL: dict[str, Any] = {"n_members": 3, "max_iter": 50, "hidden": [8]}
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +89,7 @@ def test_the_ensembles_input_width_follows_the_option(
     ensemble is fitted on 15 columns by default and on the concatenation's 10 with
     ``relational = false``; predicates without two arguments of one type are fitted on
     their arguments' features under both."""
-    options = {**SMALL} if relational else {**SMALL, "relational": False}
+    options: dict[str, Any] = {**SMALL} if relational else {**SMALL, "relational": False}
     factory = classifier_factory(REGISTRY, "ensemble", **options)
     learned = train_classifiers(data, [ON, SYMBOLS.holding], factory, 0)
     on = learned[ON].classifier

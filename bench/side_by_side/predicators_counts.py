@@ -121,7 +121,7 @@ class Counts:
 
 def _memory_checkpoints() -> None:
     """Make their ``ml_models`` save and load its best-weights checkpoint in memory."""
-    from predicators import ml_models  # type: ignore[import-not-found]
+    from predicators import ml_models
 
     store: dict[str, dict[str, Any]] = {}
     torch = ml_models.torch
@@ -145,9 +145,9 @@ def _memory_checkpoints() -> None:
 
 def _install(counts: Counts) -> Any:
     """Wrap their teacher and main loop's helpers; return their ``main`` module."""
-    from predicators import main as pmain  # type: ignore[import-not-found]
-    from predicators import teacher  # type: ignore[import-not-found]
-    from predicators.structs import GroundAtomsHoldQuery  # type: ignore[import-not-found]
+    from predicators import main as pmain
+    from predicators import teacher
+    from predicators.structs import GroundAtomsHoldQuery
 
     answer = teacher.Teacher.answer_query
 
