@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import glob
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,6 +64,15 @@ def load(folder: Path) -> Run:
     return Run(folder.name, rows)
 
 
+def _read_at(
+    runs: list[Run], read: Callable[[Run, int], float | None], transitions: int, digits: int
+) -> str:
+    """A figure read from every run at ``transitions``, as a cell; "n/a" where a run lacks it."""
+    got = [read(r, transitions) for r in runs]
+    vals = [float(v) for v in got if v is not None]
+    return _mean_cell(vals, digits) if len(vals) == len(got) else "n/a"
+
+
 def _mean_cell(values: list[float], digits: int = 1) -> str:
     """Mean ± 95% t half-width over seeds, then the seeds' values (one seed: its value)."""
     if len(values) == 1:
@@ -90,20 +100,12 @@ def table(arms: dict[str, list[Run]], at: list[int], cost_at: list[int]) -> str:
     cost = [_mean_cell([r.rows[-1][2] for r in runs], 0) for runs in arms.values()]
     lines.append("| query cost | " + " | ".join(cost) + " |")
     for t in cost_at:
-        cells = []
-        for runs in arms.values():
-            got = [r.cost_at(t) for r in runs]
-            vals = [float(v) for v in got if v is not None]
-            cells.append(_mean_cell(vals, 0) if len(vals) == len(got) else "n/a")
+        cells = [_read_at(runs, Run.cost_at, t, 0) for runs in arms.values()]
         lines.append(f"| query cost at ≥ {t} transitions | " + " | ".join(cells) + " |")
     ends = [", ".join(str(r.rows[-1][0]) for r in runs) for runs in arms.values()]
     lines.append("| transitions at the end | " + " | ".join(ends) + " |")
     for t in at:
-        cells = []
-        for runs in arms.values():
-            got = [r.solved_at(t) for r in runs]
-            vals = [float(v) for v in got if v is not None]
-            cells.append(_mean_cell(vals) if len(vals) == len(got) else "n/a")
+        cells = [_read_at(runs, Run.solved_at, t, 1) for runs in arms.values()]
         lines.append(f"| solved of 50 at ≥ {t} transitions | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
