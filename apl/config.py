@@ -40,9 +40,13 @@ APPROACHES: dict[str, tuple[str, str]] = {
 PAPER_APPROACHES = tuple(a for a in APPROACHES if a != "no-explore")
 #: the paper's classifier, the ensemble; any other is a departure (LearnConfig.departures)
 DEFAULT_CLASSIFIER = "ensemble"
-#: Ask Randomly's chance of asking about each ground atom (the paper's appendix: chosen
-#: to about match Main's query rate)
+#: Ask Randomly's chance of asking about each ground atom in the paper's appendix, chosen
+#: there to about match Main's query rate in its domains
 PAPER_RANDOM_QUERY_P = 0.03
+#: Ask Randomly's chance per atom that matches Main's query cost in each built-in domain at
+#: the paper's protocol (1,000 transitions): Main's mean cost over the atoms of every state
+#: an episode visits (docs/deviations.md, item 5). A domain not listed gets the paper's
+MATCHED_RANDOM_QUERY_P = {"pickplace1d": 0.076, "two_rooms": 0.066, "blocks": 0.12}
 #: Adam steps per sampler fit (the authors' 1,000; apl/learning/sampler_learning.py says why)
 SAMPLER_ITERATIONS = 1000
 #: sampler initialisations trained together per fit, the best kept (sampler_learning.py)
@@ -147,7 +151,8 @@ class LearnConfig:
     #: refinement samples per task, the work budget that decides planning (bilevel.py)
     max_samples: int = MAX_SAMPLES
     alpha: float = 0.05
-    random_query_p: float = PAPER_RANDOM_QUERY_P
+    #: Ask Randomly's chance per atom; None: the domain's matched rate (:attr:`query_p`)
+    random_query_p: float | None = None
     max_trajs: int = 100
     max_horizon: int = 2
     glib_goals: int = 10
@@ -224,8 +229,9 @@ class LearnConfig:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         _check_counts(self)
         check_alpha(self.alpha)
-        for name in ("random_query_p", "label_noise"):
-            check_probability(name, getattr(self, name))
+        check_probability("label_noise", self.label_noise)
+        if self.random_query_p is not None:
+            check_probability("random_query_p", self.random_query_p)
         if not 0.0 <= self.min_operator_share < 1.0:
             raise ConfigError(
                 f"min_operator_share must lie in [0, 1) (a share of the data), "
@@ -251,6 +257,14 @@ class LearnConfig:
         return self.query_policy or APPROACHES[self.approach][1]
 
     @property
+    def query_p(self) -> float:
+        """Ask Randomly's chance per atom: ``random_query_p``, or where it is None the rate
+        that matches Main's query cost in this domain (:data:`MATCHED_RANDOM_QUERY_P`)."""
+        if self.random_query_p is not None:
+            return self.random_query_p
+        return MATCHED_RANDOM_QUERY_P.get(self.domain, PAPER_RANDOM_QUERY_P)
+
+    @property
     def explorer_departs(self) -> bool:
         """Whether the explorer is not the approach's own (``--explorer hybrid``)."""
         return self.explorer_name != APPROACHES[self.approach][0]
@@ -264,7 +278,7 @@ class LearnConfig:
         """How this run departs from the paper's setup for its approach, as (setting,
         value) pairs in a fixed order: an explorer or query policy other than the
         approach's (apl's own, beyond the paper), then random queries' rate where it is
-        not the paper's, then the three settings the paper varies
+        not the domain's matched one, then the three settings the paper varies
         (classifier, label noise, transition noise), then apl's operator filter
         (``min_operator_share``) and effect checks (``effect_checks``), both beyond the
         paper, then the authors' settings where the paper's differ (``episode_end``,
@@ -277,8 +291,11 @@ class LearnConfig:
             found.append(("explorer", self.explorer_name))
         if self.query_policy_departs:
             found.append(("query policy", self.query_policy_name))
-        if self.query_policy_name == "random" and self.random_query_p != PAPER_RANDOM_QUERY_P:
-            found.append(("random query p", f"{self.random_query_p:g}"))
+        if (
+            self.query_policy_name == "random"
+            and self.query_p != replace(self, random_query_p=None).query_p
+        ):
+            found.append(("random query p", f"{self.query_p:g}"))
         if self.classifier != DEFAULT_CLASSIFIER:
             found.append(("classifier", self.classifier))
         if self.label_noise > 0:

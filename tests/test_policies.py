@@ -19,7 +19,12 @@ import numpy as np
 import pytest
 
 from apl.abstraction import abstract, all_ground_atoms
-from apl.config import APPROACHES, LearnConfig
+from apl.config import (
+    APPROACHES,
+    MATCHED_RANDOM_QUERY_P,
+    PAPER_RANDOM_QUERY_P,
+    LearnConfig,
+)
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import (
     BLOCKS,
@@ -44,6 +49,7 @@ from apl.loop import Run, build, explorer_context
 from apl.operators import GroundOperator, Operator
 from apl.planning.bilevel import BilevelPlanner, BilevelResult, Simulator
 from apl.registry import Registry
+from apl.results import cell_name
 from apl.structs import Action, Array, GroundAtom, Object, Predicate, State, Task
 
 REGISTRY = Registry.discover(use_env=False)
@@ -167,6 +173,28 @@ def test_each_approach_builds_the_query_policy_its_name_says(approach: str, tmp_
 
 
 # -- ask randomly ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("domain", ["pickplace1d", "two_rooms", "blocks"])
+def test_ask_randomly_asks_at_the_rate_that_matches_mains_cost_in_its_domain(
+    domain: str, tmp_path: Path
+) -> None:
+    """A run's Ask Randomly asks at its domain's matched rate unless the config names one;
+    the paper's 0.03 is then a departure, named in the cell, and the matched rate is not."""
+    config = LearnConfig(domain=domain, approach="ask-randomly")
+    policy = build(config, REGISTRY, tmp_path).query_policy
+    assert isinstance(policy, AskRandomly)
+    assert policy.p == MATCHED_RANDOM_QUERY_P[domain] != PAPER_RANDOM_QUERY_P
+    paper = config.replace(random_query_p=PAPER_RANDOM_QUERY_P)
+    assert cell_name(paper) == "ask-randomly-random-query-p-0.03"
+    at_paper = build(paper, REGISTRY, tmp_path).query_policy
+    assert isinstance(at_paper, AskRandomly) and at_paper.p == PAPER_RANDOM_QUERY_P
+    matched = config.replace(random_query_p=MATCHED_RANDOM_QUERY_P[domain])
+    assert cell_name(matched) == "ask-randomly"
+
+
+def test_ask_randomly_in_a_domain_without_a_matched_rate_asks_at_the_papers() -> None:
+    assert LearnConfig(domain="lights", approach="ask-randomly").query_p == PAPER_RANDOM_QUERY_P
 
 
 @pytest.mark.parametrize("p", [0.03, 0.3])

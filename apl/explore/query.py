@@ -2,8 +2,9 @@
 
 ``entropy`` is the paper's policy: every atom whose ensemble entropy exceeds α (natural log,
 so α lies in (0, ln 2]; the paper's α = 0.05). ``all`` and ``none`` are the Ask All and Ask
-None baselines; ``random`` asks about each atom with probability p (the paper's 0.03,
-chosen to match Main's query rate). ``bald`` (issue 19, the paper's suggested remedy for
+None baselines; ``random`` asks about each atom with probability p (by default the
+domain's rate that matches Main's query cost, ``apl.config.MATCHED_RANDOM_QUERY_P``; the
+paper's appendix gives 0.03 for its domains). ``bald`` (the paper's suggested remedy for
 noisy experts) asks about every atom whose BALD score, the mutual information between
 its label and the ensemble member, exceeds the same α: the entropy of the members' mean
 less the members' mean entropy, i.e. only the part of the uncertainty that comes from
@@ -46,7 +47,7 @@ class QueryPolicy(Protocol):
 @dataclass(frozen=True)
 class QueryContext:
     """What a query policy plugin is built from: the run's config, whose settings
-    (``alpha``, ``random_query_p``) the built-in policies take, and what the run's
+    (``alpha``, ``query_p``) the built-in policies take, and what the run's
     classifier plugin (``classifier``, its name) gives: ``members`` says whether it has
     ``member_proba``, the per-member probabilities a disagreement score needs (without
     it, ``member_proba`` answers as one member, which never disagrees)."""
@@ -179,5 +180,5 @@ def ask_none(*, context: QueryContext) -> AskNone:
 
 
 def ask_randomly(*, context: QueryContext) -> AskRandomly:
-    """Ask Randomly at the config's ``random_query_p``."""
-    return AskRandomly(context.config.random_query_p)
+    """Ask Randomly at the config's rate (:attr:`~apl.config.LearnConfig.query_p`)."""
+    return AskRandomly(context.config.query_p)
