@@ -301,6 +301,9 @@ class Registry:
     def create(self, group: str, name: str, **kwargs: Any) -> Any:
         """Load ``name`` and call it with ``kwargs``; errors name the plugin."""
         factory = self.load(group, name)
+        incomplete = _incomplete(group, name, factory)
+        if incomplete:
+            raise PluginError(incomplete)
         try:
             return factory(**kwargs)
         except TypeError as err:
@@ -310,15 +313,35 @@ class Registry:
             ) from err
 
     def check_all(self, group: str) -> dict[str, str]:
-        """Import every plugin of ``group``; map each name to 'ok' or its import error."""
+        """Import every plugin of ``group``; map each name to 'ok', its import error, or the
+        abstract members its class leaves undefined."""
         report: dict[str, str] = {}
         for name in self.names(group):
             try:
-                self.load(group, name)
-                report[name] = "ok"
+                report[name] = _incomplete(group, name, self.load(group, name)) or "ok"
             except PluginError as err:
                 report[name] = str(err)
         return report
+
+
+def _incomplete(group: str, name: str, factory: Any) -> str:
+    """Why the plugin class ``factory`` cannot be built, being abstract: the members it
+    leaves undefined and the classes that declare them; '' for a complete class or a
+    function."""
+    missing = (
+        sorted(getattr(factory, "__abstractmethods__", ())) if inspect.isclass(factory) else []
+    )
+    if not missing:
+        return ""
+    bases = [
+        f"{base.__module__}.{base.__qualname__}"
+        for base in factory.__mro__
+        if any(getattr(vars(base).get(m), "__isabstractmethod__", False) for m in missing)
+    ]
+    return (
+        f"{KINDS[group]} plugin {name!r} ({factory.__qualname__}) leaves abstract members "
+        f"undefined: {', '.join(missing)} (required by {', '.join(bases)})"
+    )
 
 
 @contextmanager
