@@ -20,6 +20,15 @@ check what the :class:`~apl.domain.Domain` contract promises. A failure raises
   back to 1e-9.
 * ``demonstrations``: the scripted demonstrator's plans use valid actions and reach their
   goals according to the expert, within ``max_eval_steps``.
+* ``operators``: each demonstration step that changes the expert's abstract state follows
+  a reference operator: one grounding of it uses the step's controller on the step's
+  objects, its preconditions hold before the step, and its effects are exactly the
+  step's; and, where the controller has parameters, at least one of ``n_samples`` actions
+  its sampler draws in that state reaches the effects too. A failure names the operator,
+  the grounding, and the precondition or effect (with its variables) that failed.
+* ``oracle``: the bilevel planner (pyperplan, the paper's settings) with the reference
+  operators, their samplers and the expert solves the first ``oracle_tasks`` tasks of each
+  split, as ``apl plan --oracle`` does.
 * ``render``: a domain that renders returns an (H, W, 3) uint8 image.
 """
 
@@ -30,10 +39,13 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
-from apl.abstraction import goal_holds, groundings
+from apl.abstraction import Interpretation, abstract, goal_holds, groundings
+from apl.cli.plan import oracle_planner
 from apl.domain import SPLITS, Domain
-from apl.operators import typed_tuples
-from apl.structs import Action, Object, State, Task, Type
+from apl.operators import GroundOperator, ground_operators, typed_tuples
+from apl.planning.bilevel import BilevelConfig
+from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
+from apl.structs import Action, GroundAtom, LiftedAtom, Object, State, Task, Type, Variable
 
 TOLERANCE = 1e-9
 T = TypeVar("T")
@@ -49,9 +61,10 @@ class WorldRoundTrip(Protocol):
 class _Checker:
     """Runs the sub-checks on one domain; each failure names its sub-check."""
 
-    def __init__(self, domain: Domain, n_tasks: int, seed: int) -> None:
+    def __init__(self, domain: Domain, n_tasks: int, oracle_tasks: int, seed: int) -> None:
         self.domain = domain
         self.n_tasks = n_tasks
+        self.oracle_tasks = oracle_tasks
         self.seed = seed
         self.check = ""
         self._tasks: list[Task] = []
@@ -97,6 +110,8 @@ class _Checker:
             ("deterministic", self.deterministic),
             ("roundtrip", self.roundtrip),
             ("demonstrations", self.demonstrations),
+            ("operators", self.operators),
+            ("oracle", self.oracle),
             ("render", self.render),
         ):
             self.check = name
@@ -104,8 +119,12 @@ class _Checker:
 
     def interface(self) -> None:
         d = self.domain
-        self.require(isinstance(d.name, str) and bool(d.name), "needs a non-empty name")
-        self.require(isinstance(d.horizon, int) and d.horizon > 0, f"horizon {d.horizon!r}")
+        name, horizon = getattr(d, "name", None), getattr(d, "horizon", None)
+        self.require(isinstance(name, str) and bool(name), "needs a class attribute name, a str")
+        self.require(
+            isinstance(horizon, int) and horizon > 0,
+            f"needs a class attribute horizon, a positive int, not {horizon!r}",
+        )
         types = set(d.types)
         named: dict[str, list[str]] = {
             "type": [t.name for t in d.types],
@@ -250,6 +269,102 @@ class _Checker:
                 f"the demonstration {plan} does not reach {sorted(task.goal)}",
             )
 
+    def _labelled(self, task_index: int) -> str:
+        """``'demo' task 2``: where the ``task_index``-th task of :meth:`tasks` comes from."""
+        split, index = divmod(task_index, self.n_tasks)
+        return f"{SPLITS[split]!r} task {index}"
+
+    def operators(self) -> None:
+        d = self.domain
+        interp = d.expert_interpretation()
+        operators = self.call("reference_operators()", d.reference_operators)
+        rng = np.random.default_rng(self.seed)
+        n_samples = BilevelConfig().n_samples
+        for index, task in enumerate(self.tasks()):
+            state = task.init
+            atoms = abstract(state, d.predicates, interp)
+            grounded = ground_operators(operators, state.objects)
+            for step, action in enumerate(d.demonstrate(task), start=1):
+                nxt = d.simulate(state, action)
+                after = abstract(nxt, d.predicates, interp)
+                where = f"step {step} of the demonstration of {self._labelled(index)}, {action}"
+                if after != atoms:
+                    op = self._explaining(grounded, action, atoms, after, where)
+                    self._sampled(op, state, atoms, interp, rng, n_samples, where)
+                state, atoms = nxt, after
+
+    def _explaining(
+        self,
+        grounded: list[GroundOperator],
+        action: Action,
+        before: frozenset[GroundAtom],
+        after: frozenset[GroundAtom],
+        where: str,
+    ) -> GroundOperator:
+        """The reference grounding that explains a demonstration step; a failure names the
+        nearest one and what it gets wrong."""
+        same = [g for g in grounded if g.operator.controller == action.controller]
+        self.require(
+            bool(same), f"{where}: no reference operator uses controller {action.controller.name}"
+        )
+        candidates = [g for g in same if g.controller_objects() == action.objects]
+        self.require(
+            bool(candidates),
+            f"{where}: no grounding of {', '.join(sorted({g.name for g in same}))} "
+            f"drives {action.controller.name} on {', '.join(map(repr, action.objects))}",
+        )
+        misses = [(_mismatches(g, before, after), g) for g in candidates]
+        problems, nearest = min(misses, key=lambda m: len(m[0]))
+        self.require(
+            not problems,
+            f"{where}: follows no reference operator; the nearest, {nearest}: "
+            + "; ".join(problems),
+        )
+        return nearest
+
+    def _sampled(
+        self,
+        op: GroundOperator,
+        state: State,
+        before: frozenset[GroundAtom],
+        interp: Interpretation,
+        rng: np.random.Generator,
+        n_samples: int,
+        where: str,
+    ) -> None:
+        """At least one of ``n_samples`` actions from ``op``'s sampler reaches its effects
+        in ``state``, as refinement asks of it."""
+        if not op.operator.controller.param_dim:
+            return  # the demonstration's own action: the objects decide it
+        wanted = op.apply(before)
+        lacking: list[frozenset[GroundAtom]] = []
+        for _ in range(n_samples):
+            action = self.call(f"the sampler of {op}", op.sample_action, state, rng)
+            nxt = self.domain.simulate(state, action)
+            lacking.append(wanted - abstract(nxt, self.domain.predicates, interp))
+            if not lacking[-1]:
+                return
+        # what every sample missed, or the first sample's misses if they differ throughout
+        missed = frozenset.intersection(*lacking) or lacking[0]
+        raise self.fail(
+            f"{where}: none of {n_samples} actions the sampler of {op.operator.name} drew for "
+            f"{op} gave {_described(op, missed)}; the demonstration's action did"
+        )
+
+    def oracle(self) -> None:
+        d = self.domain
+        planner = oracle_planner(d, PyperplanPlanner(), BilevelConfig())
+        rng = np.random.default_rng(self.seed)
+        for index, task in enumerate(self.tasks()):
+            if index % self.n_tasks >= self.oracle_tasks:
+                continue
+            result = self.call(f"planning {self._labelled(index)}", planner.plan, task, rng)
+            self.require(
+                result.solved,
+                f"the reference operators do not solve {self._labelled(index)} "
+                f"(goal {sorted(task.goal)}): {result.reason}",
+            )
+
     def render(self) -> None:
         if type(self.domain).render is Domain.render:
             return
@@ -260,12 +375,65 @@ class _Checker:
         )
 
 
-def check_domain(domain: Domain, *, n_tasks: int = 3, seed: int = 0) -> None:
+def _mismatches(
+    op: GroundOperator, before: frozenset[GroundAtom], after: frozenset[GroundAtom]
+) -> list[str]:
+    """What keeps ``op`` from explaining the step ``before`` -> ``after``: each precondition
+    false before it, each effect that did not happen, each change it does not make."""
+    sub = dict(zip(op.operator.parameters, op.objects, strict=True))
+    problems = [
+        f"its precondition {_named(lifted, sub)} is false before the step"
+        for lifted in sorted(op.operator.preconditions)
+        if lifted.ground(sub) not in before
+    ]
+    problems += [
+        f"its add effect {_named(lifted, sub)} does not hold after it"
+        for lifted in sorted(op.operator.add_effects)
+        if lifted.ground(sub) not in after
+    ]
+    problems += [
+        f"its delete effect {_named(lifted, sub)} still holds after it"
+        for lifted in sorted(op.operator.delete_effects)
+        if lifted.ground(sub) in after and lifted.ground(sub) not in op.add_effects
+    ]
+    predicted = op.apply(before)
+    problems += [
+        f"the step also made {atom} true" for atom in sorted(after - predicted - op.delete_effects)
+    ]
+    problems += [
+        f"the step also made {atom} false" for atom in sorted(predicted - after - op.add_effects)
+    ]
+    return problems
+
+
+def _named(lifted: LiftedAtom, sub: Mapping[Variable, Object]) -> str:
+    """``At(?robot, ?to) = At(rob, l2)``: a lifted atom with its grounding."""
+    return f"{lifted} = {lifted.ground(sub)}"
+
+
+def _described(op: GroundOperator, atoms: frozenset[GroundAtom]) -> str:
+    """The atoms an operator's step should have left true: each add effect with its lifted
+    form (``its add effect At(?robot, ?to) = At(rob, l2)``), any other as one it keeps."""
+    sub = dict(zip(op.operator.parameters, op.objects, strict=True))
+    lifted = {a.ground(sub): a for a in op.operator.add_effects}
+    parts = [
+        f"its add effect {_named(lifted[atom], sub)}"
+        if atom in lifted
+        else f"{atom}, which it does not delete"
+        for atom in sorted(atoms)
+    ]
+    return ", ".join(parts)
+
+
+def check_domain(domain: Domain, *, n_tasks: int = 3, oracle_tasks: int = 2, seed: int = 0) -> None:
     """Run every sub-check on ``domain``; raise AssertionError naming the first that fails.
 
-    ``n_tasks`` tasks of each split are sampled with ``seed``. See the module docstring for
+    ``n_tasks`` tasks of each split are sampled with ``seed``; the ``oracle`` sub-check
+    plans for the first ``oracle_tasks`` of each (0 skips it). See the module docstring for
     the sub-checks.
     """
     if n_tasks < 1:
         raise ValueError(f"n_tasks must be at least 1, got {n_tasks}")
-    _Checker(domain, n_tasks, seed).run()
+    if not 0 <= oracle_tasks <= n_tasks:
+        raise ValueError(f"oracle_tasks must lie in [0, n_tasks = {n_tasks}], got {oracle_tasks}")
+    _Checker(domain, n_tasks, oracle_tasks, seed).run()
