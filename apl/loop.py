@@ -50,6 +50,7 @@ from apl.config import LEGACY_DOMAIN_OPTIONS, LearnConfig
 from apl.domain import Domain, split_rng
 from apl.evaluation import TaskOutcome, judge, judge_limit_s, summarize
 from apl.expert import Expert, OracleExpert, initial_examples
+from apl.explore.contracts import action_fault, plugin_call, query_fault
 from apl.explore.effects import effect_queries
 from apl.explore.explorers import Explorer, ExplorerContext
 from apl.explore.query import QueryContext, QueryPolicy
@@ -427,20 +428,34 @@ class Run:
 
     def _episode(self) -> None:
         """Reset, then query and act up to h times; the state the last action reaches is
-        queried too, so every state of the episode is one the expert may be asked about."""
+        queried too, so every state of the episode is one the expert may be asked about.
+
+        An exception in the explorer's, the query policy's or the domain's call is an
+        error naming the plugin and the call, and each answer is checked against the
+        contracts (:mod:`apl.explore.contracts`): one that breaks one stops the run,
+        naming the plugin."""
         parts = self.parts
         models = parts.learner.require_models()
         state = self._next_task().init
         atoms = all_ground_atoms(models.predicates, state.objects, self.config.repeated_objects)
-        parts.explorer.start(state, models, self.rng)
+        offered = frozenset(atoms)
+        explorer = self.config.explorer_name
+        plugin_call("explorers", explorer, "start", parts.explorer.start, state, models, self.rng)
         for step in range(parts.domain.horizon + 1):
-            self._query(state, atoms, models)
+            self._query(state, atoms, offered, models)
             if step == parts.domain.horizon or self.progress.transitions >= self.config.transitions:
                 break
-            action = parts.explorer.next_action(state, self.rng)
+            action = plugin_call(
+                "explorers", explorer, "next_action", parts.explorer.next_action, state, self.rng
+            )
             if action is None:
                 break
-            nxt = parts.domain.simulate(state, action)
+            fault = action_fault(action, state, parts.domain.controllers)
+            if fault:
+                raise PluginError(f"explorer plugin {explorer!r}: {fault}")
+            nxt = plugin_call(
+                "domains", self.config.domain, "simulate", parts.domain.simulate, state, action
+            )
             parts.learner.transitions.append(Transition(state, action, nxt))
             self.progress.transitions += 1
             state = nxt
@@ -460,9 +475,18 @@ class Run:
         config = self.config
         return self.parts.domain.sample_tasks("explore", config.explore_tasks, config.seed)
 
-    def _query(self, state: State, atoms: list[GroundAtom], models: Models) -> None:
-        """Ask the expert what the query policy picks."""
-        self._ask(state, self.parts.query_policy(state, atoms, models.interpretation, self.rng))
+    def _query(
+        self, state: State, atoms: list[GroundAtom], offered: frozenset[GroundAtom], models: Models
+    ) -> None:
+        """Ask the expert what the query policy picks from ``atoms`` (``offered``, as a
+        set); it is given a copy, so a policy that changes its list changes nothing here."""
+        name = self.config.query_policy_name
+        given = (state, list(atoms), models.interpretation, self.rng)
+        query = plugin_call("query_policies", name, "__call__", self.parts.query_policy, *given)
+        fault = query_fault(query, offered)
+        if fault:
+            raise PluginError(f"query policy plugin {name!r}: {fault}")
+        self._ask(state, query)
 
     def _check_effects(self) -> bool:
         """Ask the expert about the learned operators' effects (:mod:`apl.explore.effects`);
@@ -732,12 +756,18 @@ def run_log(run_dir: Path) -> Iterator[Callable[[], None]]:
     starts the file: lines logged before it is called are written then, and a block that
     never calls it (a refused resume) leaves log.txt as it was.
 
+    A plugin's error that stops the run (a :class:`PluginError`: a classifier's, an
+    explorer's, a query policy's) is logged with its traceback, the plugin's own frames
+    included, to log.txt only: the command prints it as one line, and the traceback is
+    where the plugin's author looks next.
+
     The log is appended to, so a resumed run's log follows the stopped one's; it is a
     record for people, not state: nothing reads it back, and it is not written atomically.
     """
     to_file = _RunLog(RunDir(run_dir).log)
     to_stderr = logging.StreamHandler()
     to_stderr.setLevel(logging.WARNING)
+    to_stderr.addFilter(lambda record: record.exc_info is None)  # tracebacks: log.txt only
     logger = logging.getLogger("apl")
     level, propagate = logger.level, logger.propagate
     logger.setLevel(logging.INFO)
@@ -746,6 +776,9 @@ def run_log(run_dir: Path) -> Iterator[Callable[[], None]]:
     logger.addHandler(to_stderr)
     try:
         yield to_file.begin
+    except PluginError as err:
+        log.error("the run stopped: %s", err, exc_info=True)
+        raise
     finally:
         logger.removeHandler(to_file)
         logger.removeHandler(to_stderr)

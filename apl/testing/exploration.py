@@ -50,6 +50,7 @@ import numpy as np
 from apl.abstraction import abstract, all_ground_atoms
 from apl.config import LearnConfig
 from apl.domains.pickplace1d import PickPlace1D
+from apl.explore.contracts import action_fault, query_fault
 from apl.explore.explorers import (
     Explorer,
     ExplorerFactory,
@@ -205,18 +206,8 @@ class _ExplorerChecker(_Checker):
         return actions
 
     def valid(self, action: object, state: State) -> None:
-        if not isinstance(action, Action):
-            raise self.fail(f"next_action returned {action!r}, not an Action or None")
-        self.require(
-            action.controller in self.context.controllers,
-            f"{action!r}: controller {action.controller.name} is not one of the context's",
-        )
-        missing = [o.name for o in action.objects if o not in state.objects]
-        self.require(not missing, f"{action!r}: objects {missing} are not in the state")
-        try:
-            action.controller.check(action.objects, action.params)
-        except ValueError as err:
-            raise self.fail(f"{action!r}: {err}") from None
+        fault = action_fault(action, state, self.context.controllers)
+        self.require(not fault, fault)
 
     def run(self) -> None:
         world = self.world
@@ -266,11 +257,9 @@ class _QueryChecker(_Checker):
         interpretation = _world().models.interpretation
         rng = np.random.default_rng(seed)
         query = self.call("the policy", policy, state, offered, interpretation, rng)
-        self.require(isinstance(query, list), f"returned {type(query).__name__}, not a list")
+        fault = query_fault(query, frozenset(atoms))
+        self.require(not fault, fault)
         self.require(offered == atoms, "changed the list of atoms it was offered")
-        strays = [a for a in query if a not in atoms]
-        self.require(not strays, f"asked about atoms it was not offered: {strays}")
-        self.require(len(set(query)) == len(query), f"asked about an atom twice: {query}")
         return list(query)
 
     def states(self) -> list[State]:
