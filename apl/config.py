@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 import types
 import typing
@@ -123,7 +124,14 @@ class LearnConfig:
     domain_options: Mapping[str, Any] = field(default_factory=dict)
     approach: str = "main"
     explorer: str | None = None
+    #: the explorer plugin's options, e.g. ``{max_trajs = 50}`` for ``lookahead``; each
+    #: built-in's are its constructor's (docs/plugins.md), and win over the top-level keys
+    #: it otherwise reads; the plugin refuses those it does not take
+    explorer_options: Mapping[str, Any] = field(default_factory=dict)
     query_policy: str | None = None
+    #: the query policy plugin's options, e.g. ``{alpha = 0.1}`` for ``entropy``, as
+    #: ``explorer_options`` are the explorer's
+    query_policy_options: Mapping[str, Any] = field(default_factory=dict)
     classifier: str = DEFAULT_CLASSIFIER
     classifier_options: Mapping[str, Any] = field(default_factory=dict)
     planner: str = "portfolio"
@@ -277,7 +285,9 @@ class LearnConfig:
     def departures(self) -> list[tuple[str, str]]:
         """How this run departs from the paper's setup for its approach, as (setting,
         value) pairs in a fixed order: an explorer or query policy other than the
-        approach's (apl's own, beyond the paper), then random queries' rate where it is
+        approach's (apl's own, beyond the paper), then the explorer's and the query
+        policy's options where a table gives any (``max_trajs-50``: whatever they set,
+        they name their own cell), then random queries' rate where it is
         not the domain's matched one, then the three settings the paper varies
         (classifier, label noise, transition noise), then apl's operator filter
         (``min_operator_share``) and effect checks (``effect_checks``), both beyond the
@@ -291,6 +301,12 @@ class LearnConfig:
             found.append(("explorer", self.explorer_name))
         if self.query_policy_departs:
             found.append(("query policy", self.query_policy_name))
+        for setting, options in (
+            ("explorer options", self.explorer_options),
+            ("query policy options", self.query_policy_options),
+        ):
+            if options:
+                found.append((setting, _options_text(options)))
         if (
             self.query_policy_name == "random"
             and self.query_p != replace(self, random_query_p=None).query_p
@@ -336,7 +352,7 @@ class LearnConfig:
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
-        for name in _OPTION_TABLES:
+        for name in OPTION_TABLES:
             data[name] = dict(getattr(self, name))
         return data
 
@@ -411,6 +427,20 @@ _KIND_NAMES = {str: "a string", int: "an integer", float: "a number", type(None)
                bool: "true or false", Mapping: "a table of options"}  # fmt: skip
 
 
+def _options_text(options: Mapping[str, Any]) -> str:
+    """A plugin's options as a departure's value that can name a folder:
+    ``{margin = 0.1, cap = 2}`` -> ``cap-2-margin-0.1``."""
+    words = []
+    for key, value in sorted(options.items()):
+        text = f"{value:g}" if isinstance(value, float) else str(value)
+        words.append(f"{key}-{text.lower() if isinstance(value, bool) else text}")
+    return _UNSAFE.sub("_", "-".join(words))
+
+
+#: what may not be in a folder name's part (apl.io.FOLDER_NAME_RULE), runs of dots included
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+|\.\.+")
+
+
 def _check_types(config: LearnConfig) -> None:
     """Refuse a value of the wrong type (TOML's ``transitions = "12"``, ``seed = true``).
 
@@ -426,14 +456,15 @@ def _check_types(config: LearnConfig) -> None:
         elif not any(_is(value, kind) for kind in allowed):
             names = " or ".join(_KIND_NAMES.get(k, k.__name__) for k in allowed)
             raise ConfigError(f"{f.name} must be {names}, got {value!r}")
-    for name in _OPTION_TABLES:
+    for name in OPTION_TABLES:
         for key in getattr(config, name):
             if not isinstance(key, str):
                 raise ConfigError(f"{name} keys must be strings, got {key!r}")
 
 
-#: the config's tables of a plugin's own options
-_OPTION_TABLES = ("domain_options", "classifier_options", "planner_options")
+#: the config's tables of a plugin's own options (a TOML file's ``[classifier_options]``)
+OPTION_TABLES = ("domain_options", "classifier_options", "planner_options",
+                  "explorer_options", "query_policy_options")  # fmt: skip
 
 #: the domain options that give a run an older build made (its config.json has no
 #: ``domain_options``) the domain it was made with: the moving dial and the fingers in

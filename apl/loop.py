@@ -28,13 +28,15 @@ files, but for the ``eval_s`` and ``elapsed_s`` fields (seconds).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
+import inspect
 import json
 import logging
 import math
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,7 +48,7 @@ from apl import checkpoint as ckpt
 from apl import provenance, runfiles
 from apl.abstraction import all_ground_atoms
 from apl.background import BackgroundError, BackgroundMap
-from apl.config import LEGACY_DOMAIN_OPTIONS, LearnConfig
+from apl.config import LEGACY_DOMAIN_OPTIONS, ConfigError, LearnConfig
 from apl.domain import Domain, split_rng
 from apl.evaluation import TaskOutcome, judge, judge_limit_s, summarize
 from apl.expert import Expert, OracleExpert, initial_examples
@@ -96,7 +98,9 @@ ProgressHook = Callable[[dict[str, Any]], None]
 
 
 def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
-    """Assemble a run's parts; every plugin is loaded here, before any work starts."""
+    """Assemble a run's parts; every plugin is loaded here, before any work starts, and
+    first what they do not take is refused (:func:`check_plugin_options`)."""
+    check_plugin_options(config, registry)
     domain_options = dict(config.domain_options)
     if config.transition_noise > 0:
         domain_options.update(transition_noise=config.transition_noise, noise_seed=config.seed)
@@ -130,12 +134,19 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
         domain,
         learner,
         expert,
-        _create(registry, "query_policies", config.query_policy_name, query_context),
+        _create(
+            registry,
+            "query_policies",
+            config.query_policy_name,
+            query_context,
+            config.query_policy_options,
+        ),
         _create(
             registry,
             "explorers",
             config.explorer_name,
             explorer_context(config, world, task_planner),
+            config.explorer_options,
         ),
         task_planner,
         bilevel,
@@ -147,6 +158,56 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
             }
         ),
     )
+
+
+def check_plugin_options(config: LearnConfig, registry: Registry) -> None:
+    """Refuse, in one line and before anything is built, what the plugins a run names do
+    not take: a key of the ``explorer_options`` or ``query_policy_options`` table that its
+    plugin's factory does not name (naming the plugin, the key and the keys it takes), and
+    transition noise for a domain whose constructor takes no ``transition_noise``.
+
+    Transition noise is refused there rather than left out: a run given it is named for it
+    (its results cell, its report line), so a domain that silently ran without it would
+    pass for a noisy run. A domain that takes it is given ``transition_noise`` and
+    ``noise_seed`` (the run's seed), as PickPlace1D, the only built-in with it, is.
+    :func:`build` calls this first; a sweep calls it for every cell before any runs."""
+    if config.transition_noise > 0:
+        names = _keywords(registry.load("domains", config.domain))
+        if names is not None and "transition_noise" not in names:
+            raise ConfigError(
+                f"domain {config.domain!r} has no transition noise (its constructor takes no "
+                "transition_noise); transition_noise (--transition-noise) is for a domain "
+                "that takes it, such as pickplace1d"
+            )
+    for group, name, options in (
+        ("explorers", config.explorer_name, config.explorer_options),
+        ("query_policies", config.query_policy_name, config.query_policy_options),
+    ):
+        factory = registry.load(group, name)
+        accepted = _keywords(factory)
+        if accepted is None:  # it takes **options: it refuses what it does not use itself
+            continue
+        accepted.discard("context")  # apl's own argument, never an option
+        for key in sorted(options):
+            if key not in accepted:
+                close = difflib.get_close_matches(key, sorted(accepted), n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                takes = f"it takes {', '.join(sorted(accepted))}" if accepted else "it takes none"
+                raise ConfigError(
+                    f"{KINDS[group]} plugin {name!r} takes no option {key!r} ({hint}{takes})"
+                )
+
+
+def _keywords(factory: Callable[..., Any]) -> set[str] | None:
+    """The keyword arguments a plugin's class or factory names; None when it takes any
+    (``**options``) or its signature cannot be read."""
+    try:
+        params = inspect.signature(factory).parameters.values()
+    except (TypeError, ValueError):  # some builtins and C types have no signature
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return {p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
 
 
 def explorer_context(
@@ -172,10 +233,17 @@ def explorer_context(
 _METHODS = {"explorers": ("start", "next_action"), "query_policies": ("__call__",)}
 
 
-def _create(registry: Registry, group: str, name: str, context: object) -> Any:
-    """The explorer or query policy ``name`` built from ``context``; one built without the
-    methods apl will call is refused now, naming the plugin, rather than mid-episode."""
-    built = registry.create(group, name, context=context)
+def _create(
+    registry: Registry, group: str, name: str, context: object, options: Mapping[str, Any]
+) -> Any:
+    """The explorer or query policy ``name`` built from ``context`` and its ``options``
+    (the config's table for it); a value it refuses (a ``ValueError``) is an error naming
+    the plugin, and one built without the methods apl will call is refused now, naming
+    the plugin, rather than mid-episode."""
+    try:
+        built = registry.create(group, name, context=context, **options)
+    except ValueError as err:
+        raise PluginError(f"{KINDS[group]} plugin {name!r}: {err}") from None
     missing = [f"{m}()" for m in _METHODS[group] if not callable(getattr(built, m, None))]
     if missing:
         raise PluginError(

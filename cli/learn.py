@@ -15,6 +15,7 @@ from .app import app
 from .common import PluginsOption, TrustRunOption, fail, progress, registry
 from .options import (
     PLANNER_FLAGS,
+    ConfigOption,
     PlannerCommandOption,
     PlannerMemoryOption,
     fixed_choice,
@@ -75,7 +76,7 @@ def learn(
     ),
     expert: str = learn_option("expert", **fixed_choice(EXPERTS, "Expert")),
     profile: str | None = profile_option(),
-    config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
+    config: Path = ConfigOption,
     out: Path = typer.Option(
         None, show_default="runs/DOMAIN-APPROACH-sSEED", help="Run directory."
     ),

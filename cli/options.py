@@ -17,7 +17,7 @@ from typing import Any
 
 import typer
 
-from apl.config import LearnConfig
+from apl.config import OPTION_TABLES, LearnConfig
 from apl.profiles import PROFILES
 from apl.registry import FALLBACK_PREFIX, PREFIXES, PluginError, Registry
 
@@ -87,6 +87,13 @@ def from_command_line(ctx: typer.Context, keys: Mapping[str, str]) -> dict[str, 
         for param, key in keys.items()
         if getattr(sources[param], "name", "DEFAULT") != "DEFAULT"
     }
+
+
+ConfigOption = typer.Option(
+    None,
+    help="TOML file with LearnConfig keys, and the plugins' options as its tables "
+    f"{', '.join(OPTION_TABLES[:-1])} and {OPTION_TABLES[-1]} (docs/plugins.md).",
+)
 
 
 def profile_option() -> Any:

@@ -18,6 +18,7 @@ from apl.config import APPROACHES, PAPER_APPROACHES, LearnConfig
 from .app import app
 from .common import PluginsOption, registry
 from .options import (
+    ConfigOption,
     PlannerCommandOption,
     PlannerMemoryOption,
     from_command_line,
@@ -93,7 +94,7 @@ def sweep(
         "transition_noise", help="Std of placed-block noise, PickPlace1D."
     ),
     profile: str | None = profile_option(),
-    config: Path = typer.Option(None, help="TOML file with LearnConfig keys."),
+    config: Path = ConfigOption,
     plugins: list[Path] = PluginsOption,
 ) -> None:
     """Run every (domain, approach, seed) cell; re-running skips done runs, resumes stopped.
@@ -103,6 +104,7 @@ def sweep(
     """
     # imported here, not at the top: Dask and torch take seconds to import, which every
     # other apl command (and --help) would pay for
+    from apl.loop import check_plugin_options
     from apl.sweep import (
         add_to_results,
         check_plugins,
@@ -124,7 +126,10 @@ def sweep(
         out,
     )
     plugin_dirs = [str(p.resolve()) for p in plugins or []]
-    check_plugins(cells, registry(plugins))
+    reg = registry(plugins)
+    check_plugins(cells, reg)
+    for cell in cells:  # the options a cell's plugins do not take, before any run starts
+        check_plugin_options(cell.config, reg)
     kept: list[dict[str, Any]] = []
     if results is not None:
         cells, there = split_results(cells, results)

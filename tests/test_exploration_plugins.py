@@ -136,11 +136,11 @@ def test_check_query_policy_names_the_broken_promise(make: Any, sub_check: str) 
 # -- drop-ins written from docs/plugins.md --------------------------------------------------
 
 
-def documented(group: str) -> str:
-    """The complete example of ``group`` in docs/plugins.md (the block that registers one)."""
+def documented(group: str, name: str) -> str:
+    """The complete example in docs/plugins.md that registers ``name`` in ``group``."""
     text = (ROOT / "docs" / "plugins.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
-    (block,) = [b for b in blocks if f'@apl.registry.plugin("{group}"' in b]
+    (block,) = [b for b in blocks if f'@apl.registry.plugin("{group}", "{name}")' in b]
     return str(block)
 
 
@@ -148,8 +148,8 @@ def documented(group: str) -> str:
 def folder(tmp_path: Path) -> Path:
     plugins = tmp_path / "my_plugins"
     plugins.mkdir()
-    (plugins / "greedy.py").write_text(documented("explorers"))
-    (plugins / "most_uncertain.py").write_text(documented("query_policies"))
+    (plugins / "greedy.py").write_text(documented("explorers", "greedy"))
+    (plugins / "most_uncertain.py").write_text(documented("query_policies", "most-uncertain"))
     return plugins
 
 

@@ -26,9 +26,14 @@ episodes do; the random action taken when no plan is found counts as a plan of o
 ``random`` and ``none`` have no plans, and the loop's horizon ends their episodes.
 
 Explorers are plugins (group ``explorers``): each name above is registered as a factory
-here, called with one keyword argument, ``context`` (an :class:`ExplorerContext`), as a
-drop-in explorer is (docs/plugins.md). The factories read their settings from the run's
-config, so the classes keep plain constructors for tests and for other explorers to reuse.
+here, called with the keyword argument ``context`` (an :class:`ExplorerContext`) and the
+config's ``explorer_options`` table as further keywords, as a drop-in explorer is
+(docs/plugins.md). The factories read their settings from the run's config, and take as
+options their class's constructor parameters (``lookahead``: ``max_trajs``,
+``max_horizon``, ``max_resamples``; ``glib``: ``n_goals``; ``hybrid``: all four), an
+option winning over the config key of its setting (``max_trajs``, ``max_horizon``,
+``glib_goals``); the classes keep plain constructors for tests and for other explorers to
+reuse.
 """
 
 from __future__ import annotations
@@ -47,6 +52,10 @@ from apl.learning.models import Models
 from apl.operators import GroundOperator, ground_operators, typed_tuples
 from apl.planning.bilevel import BilevelPlanner, Simulator
 from apl.structs import Action, Controller, GroundAtom, State, Task
+
+#: lookahead's draws of an action that changes the state before its trajectory ends (the
+#: authors' code's)
+MAX_RESAMPLES = 10
 
 
 @runtime_checkable
@@ -83,7 +92,8 @@ class ExplorerContext:
 
 
 class ExplorerFactory(Protocol):
-    """A registered explorer: a class or function called with the run's context."""
+    """A registered explorer: a class or function called with the run's context (and the
+    options of the config's ``explorer_options`` table, for one that takes any)."""
 
     def __call__(self, *, context: ExplorerContext) -> Explorer: ...
 
@@ -170,7 +180,7 @@ class Lookahead(_PlanFollower):
         simulate: Simulator,
         max_trajs: int = 100,
         max_horizon: int = 2,
-        max_resamples: int = 10,
+        max_resamples: int = MAX_RESAMPLES,
         memoize: bool = False,
         *,
         one_plan: bool = False,
@@ -178,12 +188,10 @@ class Lookahead(_PlanFollower):
         repeated_objects: bool = False,
     ) -> None:
         super().__init__(controllers, one_plan)
-        if max_trajs < 1 or max_horizon < 1:
-            raise ValueError("lookahead needs max_trajs >= 1 and max_horizon >= 1")
         self.simulate = simulate
-        self.max_trajs = max_trajs
-        self.max_horizon = max_horizon
-        self.max_resamples = max_resamples
+        self.max_trajs = _count("max_trajs", max_trajs)
+        self.max_horizon = _count("max_horizon", max_horizon)
+        self.max_resamples = _count("max_resamples", max_resamples)
         self.memoize = memoize
         self.true_only = true_only
         self.repeated_objects = repeated_objects
@@ -354,20 +362,36 @@ class Hybrid(_PlanFollower):
         return self.lookahead.plan(state, models, rng)
 
 
+def _count(name: str, value: object) -> int:
+    """``value``, a setting that counts something (trajectories, steps, goals): an
+    integer >= 1, or a ValueError naming ``name``."""
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return value
+
+
 def _one_plan(config: LearnConfig) -> bool:
     """Whether an episode ends with its explorer's first plan (``episode_end``)."""
     return config.episode_end == "plan"
 
 
-def lookahead(*, context: ExplorerContext) -> Lookahead:
-    """The paper's explorer, with the config's ``max_trajs``, ``max_horizon``,
-    ``episode_end``, ``lookahead_atoms`` and ``repeated_objects``."""
+def lookahead(
+    *,
+    context: ExplorerContext,
+    max_trajs: int | None = None,
+    max_horizon: int | None = None,
+    max_resamples: int = MAX_RESAMPLES,
+) -> Lookahead:
+    """The paper's explorer, with the config's ``episode_end``, ``lookahead_atoms`` and
+    ``repeated_objects``, and ``max_trajs`` and ``max_horizon`` as options give them or
+    else as the config does; ``max_resamples`` is :data:`MAX_RESAMPLES` unless given."""
     config = context.config
     return Lookahead(
         context.controllers,
         context.simulate,
-        config.max_trajs,
-        config.max_horizon,
+        config.max_trajs if max_trajs is None else max_trajs,
+        config.max_horizon if max_horizon is None else max_horizon,
+        max_resamples,
         memoize=context.deterministic,
         one_plan=_one_plan(config),
         true_only=config.lookahead_atoms == "true",
@@ -375,21 +399,34 @@ def lookahead(*, context: ExplorerContext) -> Lookahead:
     )
 
 
-def glib(*, context: ExplorerContext) -> Glib:
-    """GLIB-L1 with the config's ``glib_goals`` and ``episode_end``, planning with the
-    context's planner."""
+def glib(*, context: ExplorerContext, n_goals: int | None = None) -> Glib:
+    """GLIB-L1 with the config's ``episode_end`` and ``n_goals`` goals (by default the
+    config's ``glib_goals``), planning with the context's planner."""
     config = context.config
-    return Glib(context.controllers, context.make_planner, config.glib_goals, _one_plan(config))
+    goals = config.glib_goals if n_goals is None else _count("n_goals", n_goals)
+    return Glib(context.controllers, context.make_planner, goals, _one_plan(config))
 
 
-def hybrid(*, context: ExplorerContext) -> Hybrid:
+def hybrid(
+    *,
+    context: ExplorerContext,
+    n_goals: int | None = None,
+    max_trajs: int | None = None,
+    max_horizon: int | None = None,
+    max_resamples: int = MAX_RESAMPLES,
+) -> Hybrid:
     """GLIB's goal plans, then lookahead from where they lead, each built as its factory
     builds it, so ``glib_goals``, ``glib_max_samples``, ``glib_timeout``, ``max_trajs`` and
-    ``max_horizon`` mean here what they mean there."""
+    ``max_horizon``, and the options, mean here what they mean there."""
     return Hybrid(
         context.controllers,
-        glib(context=context),
-        lookahead(context=context),
+        glib(context=context, n_goals=n_goals),
+        lookahead(
+            context=context,
+            max_trajs=max_trajs,
+            max_horizon=max_horizon,
+            max_resamples=max_resamples,
+        ),
         _one_plan(context.config),
     )
 

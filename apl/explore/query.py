@@ -11,8 +11,11 @@ less the members' mean entropy, i.e. only the part of the uncertainty that comes
 the members disagreeing (epistemic), not from each member being unsure (aleatoric).
 
 Query policies are plugins (group ``query_policies``): each name above is registered as a
-factory here, called with one keyword argument, ``context`` (a :class:`QueryContext`), as a
-drop-in policy is (docs/plugins.md).
+factory here, called with the keyword argument ``context`` (a :class:`QueryContext`) and
+the config's ``query_policy_options`` table as further keywords, as a drop-in policy is
+(docs/plugins.md). ``entropy`` and ``bald`` take the option ``alpha``, ``random`` the
+option ``p``, each winning over the config key of its setting (``alpha``,
+``random_query_p``); ``all`` and ``none`` take none.
 """
 
 from __future__ import annotations
@@ -58,7 +61,8 @@ class QueryContext:
 
 
 class QueryPolicyFactory(Protocol):
-    """A registered query policy: a class or function called with the run's context."""
+    """A registered query policy: a class or function called with the run's context (and
+    the options of the config's ``query_policy_options`` table, for one that takes any)."""
 
     def __call__(self, *, context: QueryContext) -> QueryPolicy: ...
 
@@ -154,21 +158,21 @@ class AskRandomly:
         return [a for a, u in zip(atoms, draws, strict=True) if u < self.p]
 
 
-def entropy(*, context: QueryContext) -> EntropyQuery:
-    """The paper's policy at the config's ``alpha``."""
-    return EntropyQuery(context.config.alpha)
+def entropy(*, context: QueryContext, alpha: float | None = None) -> EntropyQuery:
+    """The paper's policy at ``alpha``, by default the config's."""
+    return EntropyQuery(context.config.alpha if alpha is None else alpha)
 
 
-def bald(*, context: QueryContext) -> BaldQuery:
-    """BALD at the config's ``alpha``; refused for a classifier without members, with which
-    the score would be 0 everywhere and nothing would ever be asked."""
+def bald(*, context: QueryContext, alpha: float | None = None) -> BaldQuery:
+    """BALD at ``alpha``, by default the config's; refused for a classifier without
+    members, with which the score would be 0 everywhere and nothing would ever be asked."""
     if not context.members:
         raise PluginError(
             "query policy 'bald' needs a classifier with ensemble members (member_proba); "
             f"classifier {context.classifier!r} has none: use --classifier ensemble, or "
             "another query policy"
         )
-    return BaldQuery(context.config.alpha)
+    return BaldQuery(context.config.alpha if alpha is None else alpha)
 
 
 def ask_all(*, context: QueryContext) -> AskAll:
@@ -179,6 +183,7 @@ def ask_none(*, context: QueryContext) -> AskNone:
     return AskNone()
 
 
-def ask_randomly(*, context: QueryContext) -> AskRandomly:
-    """Ask Randomly at the config's rate (:attr:`~apl.config.LearnConfig.query_p`)."""
-    return AskRandomly(context.config.query_p)
+def ask_randomly(*, context: QueryContext, p: float | None = None) -> AskRandomly:
+    """Ask Randomly at the rate ``p``, by default the config's
+    (:attr:`~apl.config.LearnConfig.query_p`)."""
+    return AskRandomly(context.config.query_p if p is None else check_probability("p", p))

@@ -36,12 +36,17 @@ And of ``check_query_policy``:
 * ``empty``: offered no atoms, it asks none;
 * ``stateless``: the same state, atoms and generator seed give the same query, whatever
   was asked in between (as with explorers, a resumed run rebuilds its policy).
+
+The rules of ``actions`` and ``subset`` are :mod:`apl.explore.contracts`', which a run
+enforces too: a plugin that breaks one mid-run stops it with one line naming the plugin.
+Options for a plugin that takes them (a run's ``[explorer_options]`` or
+``[query_policy_options]``) go to either check as ``options``.
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -144,9 +149,10 @@ def _world() -> _World:
 class _Checker:
     """Runs named sub-checks; each failure names the check, the sub-check and the plugin."""
 
-    def __init__(self, check: str, make: Callable[..., Any]) -> None:
+    def __init__(self, check: str, make: Callable[..., Any], options: Mapping[str, Any]) -> None:
         self.prefix = check
         self.make = make
+        self.options = dict(options)
         self.check = "builds"
 
     def fail(self, message: str) -> AssertionError:
@@ -167,7 +173,7 @@ class _Checker:
             raise self.fail(f"{what} raised {type(err).__name__}: {err}") from err
 
     def build(self, context: object, methods: Sequence[str]) -> Any:
-        built = self.call("make(context=...)", self.make, context=context)
+        built = self.call("make(context=...)", self.make, context=context, **self.options)
         for method in methods:
             self.require(
                 callable(getattr(built, method, None)),
@@ -177,8 +183,10 @@ class _Checker:
 
 
 class _ExplorerChecker(_Checker):
-    def __init__(self, make: ExplorerFactory, config: LearnConfig) -> None:
-        super().__init__("check_explorer", make)
+    def __init__(
+        self, make: ExplorerFactory, config: LearnConfig, options: Mapping[str, Any]
+    ) -> None:
+        super().__init__("check_explorer", make, options)
         world = _world()
         self.world = world
         planner = PyperplanPlanner()
@@ -235,15 +243,20 @@ class _ExplorerChecker(_Checker):
         )
 
 
-def check_explorer(make: ExplorerFactory, config: LearnConfig = CONFIG) -> None:
+def check_explorer(
+    make: ExplorerFactory, config: LearnConfig = CONFIG, options: Mapping[str, Any] | None = None
+) -> None:
     """Run every sub-check on the explorer ``make`` builds (a class or a function taking
-    ``context=``); ``config`` is what the context carries (a small one by default)."""
-    _ExplorerChecker(make, config).run()
+    ``context=``); ``config`` is what the context carries (a small one by default), and
+    ``options`` go to ``make`` beside it, as a run's ``[explorer_options]`` do."""
+    _ExplorerChecker(make, config, options or {}).run()
 
 
 class _QueryChecker(_Checker):
-    def __init__(self, make: QueryPolicyFactory, config: LearnConfig) -> None:
-        super().__init__("check_query_policy", make)
+    def __init__(
+        self, make: QueryPolicyFactory, config: LearnConfig, options: Mapping[str, Any]
+    ) -> None:
+        super().__init__("check_query_policy", make, options)
         self.context = QueryContext(config, "fixture", members=True)
 
     def new(self) -> QueryPolicy:
@@ -292,7 +305,12 @@ class _QueryChecker(_Checker):
         self.require(first == again == fresh, "the same state, atoms and seed gave other queries")
 
 
-def check_query_policy(make: QueryPolicyFactory, config: LearnConfig = CONFIG) -> None:
+def check_query_policy(
+    make: QueryPolicyFactory,
+    config: LearnConfig = CONFIG,
+    options: Mapping[str, Any] | None = None,
+) -> None:
     """Run every sub-check on the query policy ``make`` builds (a class or a function
-    taking ``context=``); ``config`` is what the context carries (a small one by default)."""
-    _QueryChecker(make, config).run()
+    taking ``context=``); ``config`` is what the context carries (a small one by default),
+    and ``options`` go to ``make`` beside it, as a run's ``[query_policy_options]`` do."""
+    _QueryChecker(make, config, options or {}).run()
