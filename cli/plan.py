@@ -8,7 +8,7 @@ from typing import Any
 
 import typer
 
-from apl.config import MAX_TASKS
+from apl.config import MAX_TASKS, LearnConfig
 from apl.domain import Domain
 from apl.evaluation import EvaluationSummary, TaskOutcome, evaluate
 from apl.io import atomic_write_json, atomic_write_text
@@ -66,7 +66,13 @@ def plan(
     planner: str = typer.Option("portfolio", **plugin_choice("planners", "Task planner")),
     planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
     planner_memory: int | None = PlannerMemoryOption,
-    tasks: int = typer.Option(50, min=1, max=MAX_TASKS, help="Number of evaluation tasks."),
+    tasks: int | None = typer.Option(
+        None,
+        min=1,
+        max=MAX_TASKS,
+        show_default=f"{LearnConfig.eval_tasks}; with --run, the run's own eval_tasks",
+        help="Number of evaluation tasks.",
+    ),
     seed: int = typer.Option(0, help="Seed of the evaluation task stream and the samplers."),
     timeout: float = typer.Option(
         _PLANNING.timeout,
@@ -106,14 +112,15 @@ def plan(
     task_planner = make_planner(reg, planner, planner_flags(ctx))
     config = BilevelConfig(n_abstract, n_samples, timeout, max_samples)
     if run is not None:
-        from apl.loop import learned_planner
+        from apl.loop import learned_planner, read_config
 
         dom, bilevel = learned_planner(run, reg, task_planner, config, domain_file, trust=trust_run)
         domain = dom.name
+        tasks = read_config(run).eval_tasks if tasks is None else tasks
     else:
         dom = make_domain(reg, domain)
         bilevel = oracle_planner(dom, task_planner, config)
-    test_tasks = dom.sample_tasks("test", tasks, seed)
+    test_tasks = dom.sample_tasks("test", LearnConfig.eval_tasks if tasks is None else tasks, seed)
     with progress(f"planning {domain}", len(test_tasks), as_json) as bar:
 
         def tick(_: TaskOutcome) -> None:
