@@ -210,14 +210,15 @@ def test_a_curve_figures_legend_is_below_its_panels_clear_of_the_title(n_domains
     conditions = ["main", "main (bald queries, label noise 0.1)", "ask-randomly", "glib"]
     x = np.array([0.0, 10.0, 20.0])
     curves = {
-        (d, c, m): Curve(d, c, m, x, x, x - 1, x + 1, np.full(3, 2.0), 2)
+        (d, c, m): Curve(d, c, m, x, x, x - 1, x + 1, np.full(3, 2.0), 2, np.stack([x, x]))
         for d in domains
         for c in conditions
         for m in ("solved", "query_cost")
     }
     fig = plots.curve_figure(
-        curves, domains, conditions, (("solved", "solved"), ("query_cost", "cost")),
-        plots.colours(conditions), "A long title over the whole figure (beyond the paper)",
+        curves, domains, plots.panels(conditions, {}),
+        (("solved", "solved"), ("query_cost", "cost")), plots.colours(conditions),
+        "A long title over the whole figure (beyond the paper)",
     )  # fmt: skip
     canvas = FigureCanvasAgg(fig)
     canvas.draw()

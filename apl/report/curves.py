@@ -21,9 +21,10 @@ what the metric can be (below 0 solved, above the number of tasks), so it is cli
 the metric's range (:func:`curve`'s ``upper``; every metric is a count, so >= 0), in the
 CSV as in the figures: a band is a statement about where the mean can be.
 
-A curve also knows its condition's number of runs (``seeds``) and how far all of them
-reach (``full_until``): the figures draw each line only where every one of its seeds
-counts, so the seed count in the legend holds along the whole line.
+A curve also knows its condition's number of runs (``seeds``), each run's values (for
+figures that draw every seed) and how far all of them reach (``full_until``): the
+figures draw each line only where every one of its seeds counts, so the seed count in
+the legend holds along the whole line.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ class Curve:
     n: np.ndarray
     #: the condition's runs (seeds) in this domain
     seeds: int
+    #: each run's step values on ``x`` (a row per run, NaN past the run's end)
+    values: np.ndarray
 
     @property
     def full_until(self) -> float:
@@ -103,7 +106,9 @@ def curve(runs: Sequence[RunData], metric: str, upper: float | None = None) -> C
     grid, values = run_values(runs, metric)
     mean, low, high, n = t_interval(values)
     low, high = np.maximum(low, 0.0), high if upper is None else np.minimum(high, upper)
-    return Curve(runs[0].domain, runs[0].condition, metric, grid, mean, low, high, n, len(runs))
+    return Curve(
+        runs[0].domain, runs[0].condition, metric, grid, mean, low, high, n, len(runs), values
+    )
 
 
 def write_csv(path: Path, curves: Sequence[Curve]) -> None:

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from apl.owned import Kind, claim, refuse_links
 from apl.report import claims, covers, plots, tables
@@ -80,11 +81,23 @@ class ReportError(ValueError):
 
 @dataclass
 class Report:
-    """What was written: the summary and every other file, in order."""
+    """What was written: the summary and every other file, in order; each figure in
+    each of ``formats`` (:data:`apl.report.plots.FORMATS`)."""
 
     out: Path
     summary: Path | None = None
     files: list[Path] = field(default_factory=list)
+    formats: tuple[str, ...] = plots.FORMATS[:1]
+
+    def figure(self, fig: Figure, name: str, title: str) -> str:
+        """Save ``fig`` as ``name`` in every format; the markdown that shows it: the PNG
+        (or the SVG) as an image, and a link to each other format."""
+        self.files += plots.save(fig, self.out / name, self.formats)
+        inline = next((f for f in ("png", "svg") if f in self.formats), None)
+        links = [f"[{f.upper()}]({name}.{f})" for f in self.formats if f != inline]
+        image = [f"![{title}]({name}.{inline})"] if inline else []
+        also = [("Also as " if image else f"{title}: ") + ", ".join(links)] if links else []
+        return "\n\n".join(image + also) + "\n\n"
 
 
 def _domain_order(domain: str) -> tuple[int, str]:
@@ -92,15 +105,21 @@ def _domain_order(domain: str) -> tuple[int, str]:
     return (known.index(domain) if domain in known else len(known), domain)
 
 
-def write_report(paths: Sequence[Path], out: Path) -> Report:
-    """Read every run under ``paths`` and write the figures, CSVs and summary.md to ``out``."""
+def write_report(
+    paths: Sequence[Path],
+    out: Path,
+    formats: Sequence[str] = plots.FORMATS[:1],
+    per_seed: bool = False,
+) -> Report:
+    """Read every run under ``paths`` and write the figures (in each of ``formats``), CSVs
+    and summary.md to ``out``; ``per_seed`` draws each seed's line instead of the bands."""
     runs = load_runs(paths)
     if not runs:
         where = ", ".join(str(p) for p in paths)
         raise ReportError(f"no run directories (config.json and metrics.jsonl) under {where}")
     claim(out, REPORT)
     refuse_links(out, [out / name for name in (*WRITTEN, SUMMARY)])
-    report = Report(out)
+    report = Report(out, formats=tuple(formats))
     groups: dict[tuple[str, str], list[RunData]] = {}
     for r in runs:
         groups.setdefault((r.domain, r.condition), []).append(r)
@@ -122,18 +141,17 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
     solved = f"tasks solved (of {min(tasks)})" if len(tasks) == 1 else "tasks solved"
     main_metrics = (("solved", solved), MAIN_METRICS[1])
 
-    def figure(
-        name: str,
-        title: str,
-        conds: Sequence[str],
-        metrics: Sequence[tuple[str, str]],
-        among: Sequence[str] | None = None,
-    ) -> str:
-        """Draw ``conds`` in the domains that have any of ``among`` (default: of ``conds``)."""
-        domains = sorted({d for d, c in groups if c in (among or conds)}, key=_domain_order)
-        fig = plots.curve_figure(curves, domains, conds, metrics, colour, title, top)
-        report.files.append(plots.save(fig, out / f"{name}.png"))
-        chosen = [curves[(d, c, m)] for d in domains for c in conds for m, _ in metrics
+    def figure(name: str, title: str, base: Sequence[str], others: dict[str, list[str]]) -> str:
+        """Draw ``base`` against each group of ``others`` (title -> conditions), in the
+        domains that have any of ``others`` (of ``base``, where there are no others)."""
+        columns = plots.panels(base, others)
+        conds = list(dict.fromkeys(c for p in columns for c in p.conditions))
+        among = {c for group in others.values() for c in group} or set(base)
+        domains = sorted({d for d, c in groups if c in among}, key=_domain_order)
+        fig = plots.curve_figure(curves, domains, columns, main_metrics, colour, title, top,
+                                 per_seed)  # fmt: skip
+        image = report.figure(fig, name, title)
+        chosen = [curves[(d, c, m)] for d in domains for c in conds for m, _ in main_metrics
                   if (d, c, m) in curves]  # fmt: skip
         write_csv(out / f"{name}.csv", chosen)
         report.files.append(out / f"{name}.csv")
@@ -145,25 +163,24 @@ def write_report(paths: Sequence[Path], out: Path) -> Report:
             "logged it, at their evaluations: a run evaluated every k episodes rises in "
             "steps of k episodes.\n\n"
         )
-        return f"![{title}]({name}.png)\n\n{note}Data: [{name}.csv]({name}.csv)\n\n" + _finals(
-            chosen, ends
-        )
+        return f"{image}{note}Data: [{name}.csv]({name}.csv)\n\n" + _finals(chosen, ends)
 
     paper = [c for c in conditions if " (" not in c]
     md.append("## Main results\n")
-    md.append(figure("main_results", "Main results", paper, main_metrics) if paper else
+    base = [c for c in paper if c == "main"]
+    md.append(figure("main_results", "Main results", base, _against(base, paper)) if paper else
               "No run in the paper's setup (ensemble classifier, no noise).\n")  # fmt: skip
     md.append("## Query percentages per predicate (main)\n")
     md.append(_query_table(runs, out, report))
     md.append("## Failure analysis\n")
-    md.append(_failures(groups, paper, curves, float(max(tasks)), out, report) if paper else
+    md.append(_failures(groups, paper, curves, colour, float(max(tasks)), report) if paper else
               "No run in the paper's setup.\n")  # fmt: skip
     for v in _VARIANTS:
         md.append(f"## {v.title}\n")
         variants = sorted({r.condition for r in runs if v.wanted(r)}, key=condition_order)
         base = [c for c in v.base if c in conditions]
         if variants and "main" in base:
-            md.append(figure(v.name, v.title, [*base, *variants], main_metrics, among=variants))
+            md.append(figure(v.name, v.title, base, _variant_panels(v, runs, variants)))
         else:
             md.append(f"Not in these runs: it needs `main` runs and {v.hint}.\n")
     md.append("## Covers over time (the paper's Figure 4)\n")
@@ -231,6 +248,8 @@ class _Variant:
     wanted: Callable[[RunData], bool]
     hint: str  # what runs it needs, for the line written when there are none
     base: tuple[str, ...] = ("main",)
+    #: the panel a variant run is drawn in (its title), where not one per condition
+    panel: Callable[[RunData], str] | None = None
 
 
 _VARIANTS = (
@@ -257,6 +276,7 @@ _VARIANTS = (
         "Query policies under label noise (beyond the paper)",
         lambda r: _main_with(r, labels=True, queries=None),
         "`main` runs with `--label-noise`, with and without `--query-policy bald`",
+        panel=lambda r: f"label noise {r.config.label_noise:g}",
     ),
     _Variant(
         "explorers",
@@ -274,10 +294,28 @@ _VARIANTS = (
 )
 
 
+def _against(base: Sequence[str], others: Sequence[str]) -> dict[str, list[str]]:
+    """A panel (title -> conditions) for each of ``others`` not in ``base``."""
+    return {f"vs {c}" if base else c: [c] for c in others if c not in base}
+
+
+def _variant_panels(
+    v: _Variant, runs: Sequence[RunData], variants: Sequence[str]
+) -> dict[str, list[str]]:
+    """The panels of ``v``'s figure: a panel per variant, or per :attr:`_Variant.panel`."""
+    if v.panel is None:
+        return _against(v.base, variants)
+    titles = {r.condition: v.panel(r) for r in runs if r.condition in variants}
+    grouped: dict[str, list[str]] = {}
+    for cond in variants:
+        grouped.setdefault(titles[cond], []).append(cond)
+    return grouped
+
+
 #: every file a report may write; one this report did not write is an older report's
 _FIGURES = ("main_results", "failures", *(v.name for v in _VARIANTS), "covers")
 WRITTEN = (
-    *(f"{stem}.{ext}" for stem in _FIGURES for ext in ("png", "csv")),
+    *(f"{stem}.{ext}" for stem in _FIGURES for ext in (*plots.FORMATS, "csv")),
     "query_percentages.csv",
     "query_percentages.md",
     "runs.csv",
@@ -328,28 +366,29 @@ def _failures(
     groups: dict[tuple[str, str], list[RunData]],
     conds: Sequence[str],
     curves: dict[plots.CurveKey, Curve],
+    colour: dict[str, str],
     tasks: float,
-    out: Path,
     report: Report,
 ) -> str:
     """Stacked bars of solved / execution / planning failures at a few budgets per domain.
 
     The budgets are 0, a quarter, half and all of the range every approach of the domain
-    reaches (:func:`plots.common_range`), so every bar of a row is at the same budget; a
-    condition whose runs do not all reach a budget (No Actions past 0) has no bar there.
+    reaches (:func:`plots.common_range`), so the k-th bar of every condition is at the same
+    budget; a condition whose runs do not all reach a budget (No Actions past 0) has no
+    bar there.
     """
     domains = sorted({d for d, c in groups if c in conds}, key=_domain_order)
-    budgets: dict[str, list[float]] = {}
-    bars: dict[tuple[str, float], list[tuple[str, dict[str, float]]]] = {}
+    bars: dict[str, list[plots.BarGroup]] = {}
     rows: list[list[Any]] = []
     for d in domains:
         end = plots.common_range([curves[(d, c, "solved")] for c in conds if (d, c) in groups])
-        budgets[d] = sorted({float(round(s * (end or 0.0))) for s in BUDGET_SHARES})
-        for budget in budgets[d]:
-            for c in conds:
-                members = groups.get((d, c))
-                if not members:
-                    continue
+        budgets = sorted({float(round(s * (end or 0.0))) for s in BUDGET_SHARES})
+        for c in conds:
+            members = groups.get((d, c))
+            if not members:
+                continue
+            reached: list[tuple[float, dict[str, float]]] = []
+            for budget in budgets:
                 at = np.array([budget])
                 values = {
                     m: np.array([step_values(*r.series(m), at)[0] for r in members])
@@ -363,11 +402,12 @@ def _failures(
                     means[metric] = float(mean[0])
                     rows.append([d, c, f"{budget:g}", len(members), metric, mean[0],
                                  max(low[0], 0.0), min(high[0], tasks)])  # fmt: skip
-                label = f"{c} ({_plural(len(members), 'seed')})"
-                bars.setdefault((d, budget), []).append((label, means))
-    fig = plots.failure_figure(bars, domains, budgets, tasks, "Failure analysis")
-    report.files.append(plots.save(fig, out / "failures.png"))
-    path = out / "failures.csv"
+                reached.append((budget, means))
+            label = f"{c} ({_plural(len(members), 'seed')})"
+            bars.setdefault(d, []).append(plots.BarGroup(c, label, tuple(reached)))
+    fig = plots.failure_figure(bars, colour, tasks, "Failure analysis")
+    image = report.figure(fig, "failures", "Failure analysis")
+    path = report.out / "failures.csv"
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["domain", "condition", "transitions", "seeds", "outcome", "mean",
@@ -379,8 +419,9 @@ def _failures(
         "Each evaluation task ends solved, in an execution failure (a plan was found but "
         "did not reach the goal: a wrong goal predicate) or in a planning failure (no plan "
         "within the budget); bars are means over the seeds in brackets, at 0, a quarter, half "
-        "and all of the transitions every approach reaches.\n\n"
-        "![Failure analysis](failures.png)\n\nData: [failures.csv](failures.csv)\n"
+        "and all of the transitions every approach reaches (under each bar), the tasks "
+        "solved in the condition's colour.\n\n"
+        f"{image}Data: [failures.csv](failures.csv)\n"
     )
 
 
@@ -464,13 +505,13 @@ def _covers(runs: Sequence[RunData], out: Path, report: Report) -> str:
         return "No `main` run with snapshots of a pose predicate (PickPlace1D's Covers).\n"
     run = candidates[0]
     predicate, files = next(iter(covers.snapshot_files(run).items()))
-    report.files.append(plots.save(covers.figure(run, files), out / "covers.png"))
+    image = report.figure(covers.figure(run, files), "covers", "Covers")
     covers.write_csv(out / "covers.csv", covers.rows(run, files))
     report.files.append(out / "covers.csv")
     return (
         f"`{predicate}` in {run.domain}, run `{shown(run.path)}`: expert, classifier mean and "
         "entropy over the (pose, pose) plane; green and red dots are atoms labelled true "
-        "and false so far.\n\n![Covers](covers.png)\n\n"
+        f"and false so far.\n\n{image}"
         "Data per snapshot (agreement with the expert on the grid, mean entropy, share of "
         "the grid above the query threshold α): [covers.csv](covers.csv)\n"
     )
