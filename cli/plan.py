@@ -15,6 +15,7 @@ from apl.io import atomic_write_json, atomic_write_text
 from apl.owned import Kind, check, claim, refuse_links
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.clock import WALL_FACTOR
+from apl.planning.oracle import oracle_planner
 from apl.planning.planner import TaskPlanner
 from apl.registry import Registry
 from apl.structs import Task
@@ -38,20 +39,6 @@ def make_planner(reg: Registry, name: str, options: dict[str, Any] | None = None
     """The planner plugin ``name`` with ``options``; one it refuses is an error naming it."""
     planner: TaskPlanner = reg.create("planners", name, **(options or {}))
     return planner
-
-
-def oracle_planner(domain: Domain, planner: TaskPlanner, config: BilevelConfig) -> BilevelPlanner:
-    """A bilevel planner over the domain's reference operators and expert interpretations."""
-    return BilevelPlanner(
-        domain_name=domain.name,
-        types=domain.types,
-        predicates=domain.predicates,
-        operators=domain.reference_operators(),
-        interpretation=domain.expert_interpretation(),
-        simulate=domain.simulate,
-        planner=planner,
-        config=config,
-    )
 
 
 @app.command()

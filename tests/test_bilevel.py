@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from apl.abstraction import abstract, goal_holds
-from apl.cli.plan import oracle_planner
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCKS, COVERS, ROBOT_OBJ, TARGETS
 from apl.evaluation import evaluate
@@ -19,6 +18,7 @@ from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.clock import WALL_FACTOR
 from apl.planning.distinct import distinct_parameters
 from apl.planning.forbid import forbid_plans, original_name
+from apl.planning.oracle import oracle_planner
 from apl.planning.planner import PlanResult, PlanStatus, StreamingPlanner, TaskPlanner
 from apl.registry import Registry
 from apl.structs import Action, Controller, Object, Predicate, State, Task, Type, Variable

@@ -53,7 +53,6 @@ import numpy as np
 import pytest
 
 from apl.abstraction import AtomClassifier, abstract
-from apl.cli.plan import oracle_planner
 from apl.config import LearnConfig
 from apl.domain import Domain
 from apl.learner import demonstrated_states
@@ -61,6 +60,7 @@ from apl.loop import Run, build, learned_planner
 from apl.operators import ground_operators, typed_tuples
 from apl.pddl.writer import pddl_name
 from apl.planning.bilevel import BilevelConfig
+from apl.planning.oracle import oracle_planner
 from apl.registry import Registry
 from apl.structs import Action, GroundAtom, State, Task
 from apl.testing.planners import validate_plan

@@ -40,10 +40,10 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 import numpy as np
 
 from apl.abstraction import Interpretation, abstract, goal_holds, groundings
-from apl.cli.plan import oracle_planner
 from apl.domain import SPLITS, Domain
 from apl.operators import GroundOperator, ground_operators, typed_tuples
 from apl.planning.bilevel import BilevelConfig
+from apl.planning.oracle import oracle_planner
 from apl.plugins.planners.pyperplan_planner import PyperplanPlanner
 from apl.structs import Action, GroundAtom, LiftedAtom, Object, State, Task, Type, Variable
 
