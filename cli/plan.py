@@ -60,7 +60,11 @@ def plan(
         show_default=f"{LearnConfig.eval_tasks}; with --run, the run's own eval_tasks",
         help="Number of evaluation tasks.",
     ),
-    seed: int = typer.Option(0, help="Seed of the evaluation task stream and the samplers."),
+    seed: int | None = typer.Option(
+        None,
+        show_default="0; with --run, the run's own seed",
+        help="Seed of the evaluation task stream and the samplers.",
+    ),
     timeout: float = typer.Option(
         _PLANNING.timeout,
         min=0.001,
@@ -103,10 +107,13 @@ def plan(
 
         dom, bilevel = learned_planner(run, reg, task_planner, config, domain_file, trust=trust_run)
         domain = dom.name
-        tasks = read_config(run).eval_tasks if tasks is None else tasks
+        made = read_config(run)
+        tasks = made.eval_tasks if tasks is None else tasks
+        seed = made.seed if seed is None else seed
     else:
         dom = make_domain(reg, domain)
         bilevel = oracle_planner(dom, task_planner, config)
+    seed = 0 if seed is None else seed
     test_tasks = dom.sample_tasks("test", LearnConfig.eval_tasks if tasks is None else tasks, seed)
     with progress(f"planning {domain}", len(test_tasks), as_json) as bar:
 
@@ -125,7 +132,12 @@ def plan(
     if out is not None:
         write_plans(out, bilevel, test_tasks, summary)
     dom.close()
-    report = {"domain": domain, "planner": planner, **summary.to_json(with_outcomes=True)}
+    report = {
+        "domain": domain,
+        "planner": planner,
+        "seed": seed,
+        **summary.to_json(with_outcomes=True),
+    }
     if out is not None:
         atomic_write_json(out / "results.json", report)
     if as_json:
