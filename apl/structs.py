@@ -306,6 +306,35 @@ class Action:
         params = ", ".join(f"{x:.4g}" for x in self.params)
         return f"{self.controller.name}({objs}; [{params}])"
 
+    @staticmethod
+    def from_json(
+        data: object, controllers: Iterable[Controller], objects: Iterable[Object]
+    ) -> Action:
+        """The action that :func:`apl.evaluation.action_json` wrote as ``data``
+        (``{"controller": NAME, "objects": [NAME, ...], "params": [x, ...]}``, a step of
+        ``apl plan``'s actions/taskNNN.json), over a domain's ``controllers`` and a task's
+        ``objects``; anything else is a ValueError naming what is wrong."""
+        if not isinstance(data, Mapping):
+            raise ValueError(
+                f"an action is an object with controller, objects and params, got {data!r}"
+            )
+        missing = [k for k in ("controller", "objects", "params") if k not in data]
+        if missing:
+            raise ValueError(f"action {dict(data)} has no {', '.join(missing)}")
+        name, names, params = data["controller"], data["objects"], data["params"]
+        by_name = {c.name: c for c in controllers}
+        if not isinstance(name, str) or name not in by_name:
+            raise ValueError(f"action controller {name!r} is not one of {', '.join(by_name)}")
+        if not isinstance(names, list) or not isinstance(params, list):
+            raise ValueError(f"action {name}: objects and params must be lists")
+        known = {o.name: o for o in objects}
+        unknown = [n for n in names if not isinstance(n, str) or n not in known]
+        if unknown:
+            raise ValueError(f"action {name}: the task has no object {unknown[0]!r}")
+        if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in params):
+            raise ValueError(f"action {name}: params must be numbers, got {params!r}")
+        return by_name[name].action([known[n] for n in names], [float(x) for x in params])
+
 
 @dataclass(frozen=True)
 class Task:
