@@ -9,7 +9,7 @@ from typer.exceptions import TyperException
 
 from apl.registry import PluginError
 
-from . import learn, pddl, plan, plugins, render, report, results, sweep  # noqa: F401  (modules register their commands on the app)
+from . import learn, pddl, plan, plugins, render, report, results, sweep, validate  # noqa: F401  (modules register their commands on the app)
 from .app import app
 
 
