@@ -1,4 +1,4 @@
-"""Reports: the paper's figures and tables, as PNG, CSV and markdown, from run directories.
+"""Reports: the paper's figures and tables, as PNG (or SVG, PDF), CSV and markdown, from runs.
 
 ``write_report(paths, out)`` finds every run under ``paths`` (run or sweep folders) and
 writes everything to ``out``, linked from ``out/summary.md``; ``apl report`` calls it.
