@@ -24,9 +24,11 @@ def pddl_compare(
     ),
     plugins: list[Path] = PluginsOption,
 ) -> None:
-    """Pair each learned operator with the reference operator it equals up to renaming,
-    and list what differs: missing or extra parameters, preconditions and effects, and
-    operators with no counterpart."""
+    """Pair learned operators with the reference ones they equal up to renaming; list what differs.
+
+    What differs: missing or extra parameters, preconditions and effects, and operators
+    with no counterpart.
+    """
     from apl.domain import Domain
     from apl.loop import read_checked, read_learned_domain
     from apl.pddl.compare import compare

@@ -20,8 +20,10 @@ def validate(
         ..., "--plan", help="The plan: one (action arg ...) step a line, as apl plan writes it."
     ),
 ) -> None:
-    """Validate a plan with unified-planning's plan validator: print "valid", or which
-    step fails and why (exit code 1)."""
+    """Validate a plan with unified-planning's validator: valid, or which step fails and why.
+
+    An invalid plan exits with code 1; a file that cannot be read or parsed with code 2.
+    """
     from apl.pddl.validate import validate as check
 
     verdict = check(domain, problem, plan)
