@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import zlib
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, ClassVar
 
 import numpy as np
@@ -37,6 +38,10 @@ class Domain(ABC):
     horizon: ClassVar[int]
     #: steps an evaluation task may take before it counts as failed
     max_eval_steps: ClassVar[int] = 100
+    #: each predicate's meaning in words, one line, by the predicate's name, for a person
+    #: who answers as the expert (:mod:`apl.human`); ``{0}``, ``{1}``, ... stand for the
+    #: atom's arguments. A domain that gives none leaves the person the features only.
+    predicate_meanings: ClassVar[Mapping[str, str]] = MappingProxyType({})
 
     @property
     @abstractmethod

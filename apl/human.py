@@ -1,11 +1,17 @@
 """A person as the expert, asked at the terminal.
 
-For each query the person sees the state (the objects' features, and a rendered PNG saved
-in the run directory when the domain can render) and answers each atom with y, n or s
-(skip). Every answer is appended to ``human_answers.jsonl`` in the run directory and
-flushed to disk at once, keyed by the state's exact features and the atom, so a run that
-is interrupted (Ctrl-C, a closed terminal) and resumed asks nothing twice: the answers
-already given are read back instead of asked.
+For each state the robot asks about, the person sees where the run stands (the episode,
+the transitions taken of the budget), the objects' features and, when the domain can
+render, the path of a picture of the state saved in the run directory. Then each atom is
+asked in turn, with a counter (query k of n in this state, answers given so far), the
+predicate's meaning in words (the domain's ``predicate_meanings``, its arguments named)
+and the features of the atom's arguments, and answered with y, n or s (skip).
+
+Every answer is appended to ``human_answers.jsonl`` in the run directory and flushed to
+disk at once, keyed by the state's exact features and the atom, so a run that is
+interrupted (Ctrl-C, a closed terminal) and resumed asks nothing twice: the answers already
+given are read back instead of asked, and the first question of the resumed run says how
+many there are.
 """
 
 from __future__ import annotations
@@ -13,15 +19,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
 import numpy as np
 
 from apl.runfiles import RunFileError, check_regular, jsonl, parse_json
-from apl.structs import GroundAtom, State
+from apl.structs import GroundAtom, Object, State
 
 ANSWERS_FILE = "human_answers.jsonl"
 
@@ -31,8 +39,44 @@ def state_key(state: State) -> str:
     return hashlib.sha1(json.dumps(state.to_json(), sort_keys=True).encode()).hexdigest()[:16]
 
 
+#: a placeholder of a predicate's meaning: ``{0}`` is the atom's first argument
+_ARGUMENT = re.compile(r"\{(\d+)\}")
+
+
+def meaning_of(atom: GroundAtom, meanings: Mapping[str, str]) -> str | None:
+    """The meaning ``meanings`` gives ``atom``'s predicate, each ``{i}`` in it replaced by
+    the name of the atom's argument i; None when it gives none."""
+    text = meanings.get(atom.predicate.name)
+    if text is None:
+        return None
+    names = [o.name for o in atom.objects]
+    return _ARGUMENT.sub(lambda m: names[int(m[1])] if int(m[1]) < len(names) else m[0], text)
+
+
+@dataclass(frozen=True)
+class Position:
+    """Where a learning run stands when the expert is asked."""
+
+    #: the episode under way, counting from 1, and the most the run takes
+    episode: int
+    episodes: int
+    #: transitions taken so far, and the budget
+    transitions: int
+    budget: int
+
+    def __str__(self) -> str:
+        return (
+            f"episode {self.episode} of {self.episodes}, "
+            f"transitions {self.transitions} of {self.budget}"
+        )
+
+
 class HumanExpert:
-    """Asks a person; remembers every answer on disk."""
+    """Asks a person; remembers every answer on disk.
+
+    ``meanings`` maps a predicate's name to its meaning in words (a domain's
+    ``predicate_meanings``); ``position``, when set (the learning loop sets it), says where
+    the run stands, for the counter shown with each state."""
 
     def __init__(
         self,
@@ -40,15 +84,20 @@ class HumanExpert:
         render: Callable[[State], np.ndarray] | None = None,
         stdin: TextIO | None = None,
         stdout: TextIO | None = None,
+        meanings: Mapping[str, str] | None = None,
     ) -> None:
         self.run_dir = run_dir
         self.render = render
         self.stdin = stdin or sys.stdin
         self.stdout = stdout or sys.stdout
+        self.meanings: Mapping[str, str] = meanings or {}
+        self.position: Callable[[], Position] | None = None
         self.path = run_dir / ANSWERS_FILE
         self.known: dict[tuple[str, str], bool | None] = {}
         if check_regular(self.path):
             self._read_answers()
+        #: the answers read back from disk, announced at the first query
+        self.saved = len(self.known)
 
     def _read_answers(self) -> None:
         """The answers on disk; a line that is not JSON (cut short by a kill) is asked
@@ -74,11 +123,19 @@ class HumanExpert:
             self.known[(row["state"], row["atom"])] = row["label"]
 
     def answer(self, state: State, query: Sequence[GroundAtom]) -> list[tuple[GroundAtom, bool]]:
+        if self.saved:
+            self.stdout.write(
+                f"\n{self.saved} saved answer(s) in {self.path} are reused: "
+                "a question answered there is not asked again.\n"
+            )
+            self.stdout.flush()
+            self.saved = 0
         key = state_key(state)
         todo = [a for a in query if (key, repr(a)) not in self.known]
         if todo:
-            self._show(state, key)
-        for atom in todo:
+            self._show(state, key, len(query) - len(todo))
+        for number, atom in enumerate(todo, start=1):
+            self._explain(state, atom, f"query {number} of {len(todo)} in this state")
             self._record(key, atom, self._ask(atom))
         answers = []
         for atom in query:
@@ -87,14 +144,14 @@ class HumanExpert:
                 answers.append((atom, label))
         return answers
 
-    def _show(self, state: State, key: str) -> None:
+    def _show(self, state: State, key: str, reused: int) -> None:
+        """The state: where the run stands, the objects' features and the picture's path;
+        ``reused`` atoms of its query have saved answers."""
         out = self.stdout
-        out.write("\nThe robot asks about this state:\n")
+        where = "" if self.position is None else f" ({self.position()})"
+        out.write(f"\nThe robot asks about this state{where}:\n")
         for obj in state:
-            feats = ", ".join(
-                f"{n}={v:.4g}" for n, v in zip(obj.type.feature_names, state[obj], strict=True)
-            )
-            out.write(f"  {obj.name} ({obj.type.name}): {feats}\n")
+            out.write(f"  {_features(state, obj)}\n")
         if self.render is not None:
             try:
                 image = self.render(state)
@@ -107,6 +164,21 @@ class HumanExpert:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 plt.imsave(path, image)
                 out.write(f"  picture: {path}\n")
+        if reused:
+            out.write(f"  ({reused} atom(s) of this state have saved answers, not asked again)\n")
+        out.flush()
+
+    def _explain(self, state: State, atom: GroundAtom, counter: str) -> None:
+        """What the person needs to answer ``atom``: the ``counter``, the answers given so
+        far, the predicate's meaning with the arguments named, and their features."""
+        meaning = meaning_of(atom, self.meanings)
+        if meaning is None:
+            meaning = f"(the domain gives {atom.predicate.name} no meaning in words)"
+        out = self.stdout
+        out.write(f"\n[{counter}; {len(self.known)} answer(s) given so far]\n")
+        out.write(f"  {atom}: {meaning}\n")
+        for obj in dict.fromkeys(atom.objects):
+            out.write(f"    {_features(state, obj)}\n")
         out.flush()
 
     def _ask(self, atom: GroundAtom) -> bool | None:
@@ -132,3 +204,9 @@ class HumanExpert:
             handle.write(json.dumps({"state": key, "atom": repr(atom), "label": label}) + "\n")
             handle.flush()
             os.fsync(handle.fileno())
+
+
+def _features(state: State, obj: Object) -> str:
+    """``obj``'s name, type and features in ``state``, as one line."""
+    values = zip(obj.type.feature_names, state[obj], strict=True)
+    return f"{obj.name} ({obj.type.name}): {', '.join(f'{n}={v:.4g}' for n, v in values)}"

@@ -56,7 +56,7 @@ from apl.explore.contracts import action_fault, plugin_call, query_fault
 from apl.explore.effects import effect_queries
 from apl.explore.explorers import Explorer, ExplorerContext
 from apl.explore.query import QueryContext, QueryPolicy
-from apl.human import HumanExpert
+from apl.human import HumanExpert, Position
 from apl.io import atomic_write_json, atomic_write_text, remove_temporaries
 from apl.learner import Learner, WorldView, demonstrations, planner_for
 from apl.learning.classifier import classifier_factory
@@ -124,7 +124,7 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     )
     expert: Expert
     if config.expert == "human":
-        expert = HumanExpert(run_dir, render=domain.render)
+        expert = HumanExpert(run_dir, render=domain.render, meanings=domain.predicate_meanings)
     else:
         expert = OracleExpert(domain.expert_interpretation(), config.label_noise, config.seed)
     bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.timeout, config.max_samples)
@@ -349,6 +349,8 @@ class Run:
         )
         if config.approach == "no-explore":
             self.max_episodes = 0
+        if isinstance(parts.expert, HumanExpert):  # the counter a person sees with a query
+            parts.expert.position = self._position
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -527,6 +529,13 @@ class Run:
             parts.learner.transitions.append(Transition(state, action, nxt))
             self.progress.transitions += 1
             state = nxt
+
+    def _position(self) -> Position:
+        """Where the run stands, for a person answering as the expert."""
+        episode = min(self.progress.episode + 1, self.max_episodes)
+        return Position(
+            episode, self.max_episodes, self.progress.transitions, self.config.transitions
+        )
 
     def _next_task(self) -> Task:
         """The next episode's task: the exploration stream's next, or with

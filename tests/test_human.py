@@ -1,5 +1,5 @@
 """The human expert, driven through a real pseudo-terminal: answers typed in, one Ctrl-C,
-and a resume that asks nothing twice."""
+and a resume that asks nothing twice and says how many saved answers it reuses."""
 
 from __future__ import annotations
 
@@ -20,10 +20,10 @@ from apl.human import state_key
 PROMPT = re.compile(rb"Is (\S+\(.*?\)) true\? \[y/n/s\] ")
 
 
-def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, list[bytes]]:
+def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, list[bytes], bytes]:
     """Run ``apl`` on a pty that is its controlling terminal; answer each prompt (s for
     Covers(b1, t1), y for Holding, n otherwise); after ``answers_before_interrupt`` answers
-    type Ctrl-C. Returns (exit code, atoms asked)."""
+    type Ctrl-C. Returns (exit code, atoms asked, everything the terminal showed)."""
     pid, master = pty.fork()
     if pid == 0:  # the child: its terminal is the pty, so Ctrl-C becomes SIGINT
         # as a user's interactive shell gives it; a suite started in the background by a
@@ -31,7 +31,7 @@ def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, 
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         os.execv(sys.executable, [sys.executable, "-m", "apl.cli.main", *args])
     asked: list[bytes] = []
-    buffer = b""
+    buffer = shown = b""
     deadline = time.monotonic() + 600  # a hang guard: a busy 2-core machine took over 240 s
     status = None
     try:
@@ -44,9 +44,11 @@ def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, 
             if not ready:
                 continue
             try:
-                buffer += os.read(master, 4096)
+                chunk = os.read(master, 4096)
             except OSError:  # the child closed the terminal
                 continue
+            buffer += chunk
+            shown += chunk
             while (match := PROMPT.search(buffer)) is not None:
                 buffer = buffer[match.end() :]
                 atom = match.group(1)
@@ -59,7 +61,7 @@ def _drive(args: list[str], answers_before_interrupt: int | None) -> tuple[int, 
         if status is None:
             os.kill(pid, signal.SIGKILL)
             _, status = os.waitpid(pid, 0)
-        return os.waitstatus_to_exitcode(status), asked
+        return os.waitstatus_to_exitcode(status), asked, shown
     finally:
         os.close(master)
 
@@ -70,13 +72,18 @@ def test_human_answers_survive_an_interruption(tmp_path: Path) -> None:
     run = tmp_path / "run"
     args = ["learn", "--expert", "human", "--approach", "ask-all", "--transitions", "2",
             "--tasks", "2", "--config", str(config), "--out", str(run)]  # fmt: skip
-    code, first = _drive(args, answers_before_interrupt=5)
+    code, first, shown = _drive(args, answers_before_interrupt=5)
     assert code == 130, "Ctrl-C stops the run with exit code 130"
+    # each query: where the run stands, its counter, the meaning with the arguments named
+    assert b"The robot asks about this state (episode 1 of 1, transitions 0 of 2):" in shown
+    assert b"[query 1 of 7 in this state; 0 answer(s) given so far]" in shown
+    assert b"  Covers(b0, t0): block b0 is down (held=0) and spans target t0" in shown
     saved = [json.loads(line) for line in (run / "human_answers.jsonl").read_text().splitlines()]
     assert len(saved) == 5 and [row["atom"] for row in saved] == [a.decode() for a in first[:5]]
 
-    code, second = _drive(["learn", "--resume", str(run)], answers_before_interrupt=None)
+    code, second, shown = _drive(["learn", "--resume", str(run)], answers_before_interrupt=None)
     assert code == 0
+    assert f"5 saved answer(s) in {run / 'human_answers.jsonl'} are reused".encode() in shown
     # the same atoms recur in later states; what matters is no (state, atom) is asked twice
     rows = [json.loads(line) for line in (run / "human_answers.jsonl").read_text().splitlines()]
     keys = [(row["state"], row["atom"]) for row in rows]

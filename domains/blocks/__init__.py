@@ -12,17 +12,33 @@ The domain takes two options, each a choice where the paper is silent (docs/devi
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 from apl.abstraction import Interpretation
 from apl.domains.pybullet_world.domain import PyBulletDomain
-from apl.domains.pybullet_world.tabletop import BLOCK, finger_feature
+from apl.domains.pybullet_world.tabletop import BLOCK, BLOCK_SIZE, finger_feature
 from apl.domains.pybullet_world.towers import build_towers
 from apl.operators import Operator
 from apl.structs import Action, Controller, Predicate, Task, Type
 
 from . import expert, reference, world
 from .world import ROBOT, ROBOT_OBJ, SYMBOLS, BlocksWorld
+
+#: the meanings of the block predicates in words, which Two Rooms shares
+TABLETOP_MEANINGS = MappingProxyType(
+    {
+        "On": "block {0} rests directly on block {1}: neither is held, {0}'s centre is over "
+        f"{{1}}'s top face and one block height ({BLOCK_SIZE * 100:g} cm) above {{1}}'s centre",
+        "OnTable": "block {0} rests on the table: it is not held and its bottom is on the "
+        "table top",
+        "Clear": "block {0} is clear (clear=1): it is not held and no block rests on it",
+        "Holding": "robot {0} holds block {1} in its gripper (held=1)",
+        "GripperOpen": "robot {0}'s gripper is open (fingers nearer its open value, 1 by "
+        "default, than its closed one)",
+    }
+)
 
 
 class Blocks(PyBulletDomain):
@@ -33,6 +49,7 @@ class Blocks(PyBulletDomain):
 
     name = "blocks"
     horizon = 20
+    predicate_meanings = TABLETOP_MEANINGS
 
     def __init__(self, gui: bool = False, fingers: str = "unit", robot_pose: str = "grasp") -> None:
         self.fingers = finger_feature(fingers)
@@ -71,4 +88,4 @@ class Blocks(PyBulletDomain):
         return reference.operators()
 
 
-__all__ = ["Blocks"]
+__all__ = ["TABLETOP_MEANINGS", "Blocks"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,14 @@ class PickPlace1D(Domain):
 
     name = "pickplace1d"
     horizon = 3
+    predicate_meanings = MappingProxyType(
+        {
+            "Covers": "block {0} is down (held=0) and spans target {1}: {0}'s pose ± width/2 "
+            "contains {1}'s (a pose is a centre)",
+            "Holding": "robot {0}'s hand is closed (fingers=0) on block {1} (held=1)",
+            "HandEmpty": "robot {0}'s fingers are open (fingers=1): it holds no block",
+        }
+    )
 
     def __init__(self, transition_noise: float = 0.0, noise_seed: int = 0) -> None:
         if transition_noise < 0:

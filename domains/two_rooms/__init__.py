@@ -14,9 +14,12 @@ domain takes two options, each a choice where the paper is silent (docs/deviatio
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 from apl.abstraction import Interpretation, goal_holds
+from apl.domains.blocks import TABLETOP_MEANINGS
 from apl.domains.pybullet_world.domain import PyBulletDomain
 from apl.domains.pybullet_world.tabletop import BLOCK, finger_feature
 from apl.domains.pybullet_world.towers import build_towers
@@ -24,10 +27,12 @@ from apl.operators import Operator
 from apl.structs import Action, Controller, Predicate, Task, Type
 
 from . import expert, reference, world
+from .expert import DIAL_AHEAD, DIAL_SIDE, TABLE_HEADING, TABLE_REACH
 from .world import (
     DIAL,
     LIGHT_OFF,
     LIGHT_ON,
+    LIGHT_THRESHOLD,
     MOVE,
     PREDICATES,
     ROBOT,
@@ -54,6 +59,17 @@ class TwoRooms(PyBulletDomain):
 
     name = "two_rooms"
     horizon = 8
+    predicate_meanings = MappingProxyType(
+        {
+            **TABLETOP_MEANINGS,
+            "NextToTable": f"robot {{0}}'s base is at the table's station (within "
+            f"{TABLE_REACH:g} m and {TABLE_HEADING:g} rad), where its arm reaches the table",
+            "NextToDial": f"dial {{1}} is in robot {{0}}'s reach: {DIAL_AHEAD[0]:g} to "
+            f"{DIAL_AHEAD[1]:g} m ahead of the base and at most {DIAL_SIDE:g} m to its side",
+            "LightOn": f"dial {{0}}'s level is at least {LIGHT_THRESHOLD:g}: its light is on",
+            "LightOff": f"dial {{0}}'s level is below {LIGHT_THRESHOLD:g}: its light is off",
+        }
+    )
 
     def __init__(
         self,
