@@ -36,7 +36,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,6 +62,7 @@ from apl.learner import Learner, WorldView, demonstrations, planner_for
 from apl.learning.classifier import classifier_factory
 from apl.learning.dataset import Transition
 from apl.learning.models import Models
+from apl.operators import Operator
 from apl.owned import open_no_follow
 from apl.pddl.reader import read_domain, read_domain_file
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
@@ -989,7 +990,8 @@ def learned_planner(
     Retraining from the checkpoint's data is deterministic, so this gives the models the
     run ended with, without loading any pickled object. With ``domain_file``, the operators
     come from that PDDL file instead; each keeps the learned sampler of the operator with
-    its name, and one with a new name samples uniformly within its controller's bounds.
+    its name, and one with a new name samples uniformly within its controller's bounds,
+    with a warning naming it (:func:`without_samplers`).
     """
     learn_config, parts = build_run(run_dir, registry, trust=trust)
     domain = parts.domain
@@ -1005,10 +1007,28 @@ def learned_planner(
     models = parts.learner.require_models()
     if edited is not None:
         samplers = {op.name: op.sampler for op in models.operators}
+        for line in without_samplers(str(domain_file), edited, sorted(samplers)):
+            log.warning("%s", line)
         models = dataclasses.replace(
             models, operators=tuple(op.with_sampler(samplers.get(op.name)) for op in edited)
         )
     return domain, planner_for(parts.learner.world, models, task_planner, config)
+
+
+def without_samplers(
+    domain_file: str, operators: Sequence[Operator], learned: Sequence[str]
+) -> list[str]:
+    """One warning line for each operator of the edited ``domain_file`` that no learned
+    operator (named ``learned``) shares its name with, renamed or new: it has no learned
+    sampler, so it samples uniformly within its controller's bounds."""
+    known = ", ".join(learned) or "none"
+    return [
+        f"{domain_file}: operator {op.name} has no learned sampler (no learned operator is "
+        f"named {op.name}; the learned ones are {known}), so it samples uniformly within "
+        f"{op.controller.name}'s bounds; keep a learned operator's name to keep its sampler"
+        for op in operators
+        if op.name not in learned
+    ]
 
 
 #: a domain's vocabulary: its types, predicates and controllers
