@@ -9,6 +9,11 @@ the abstracted next state. A step gets ``n_samples`` tries; when they run out, r
 backtracks and resamples the step before. The whole task has one budget of samples
 (``max_samples``), and one of time as a safety net (see :class:`BilevelConfig`).
 
+A sketch that does not refine is reported by the deepest step its refinement reached (a
+:class:`PartialRefinement`: the actions of the steps before it, and the samples it drew),
+in the failure's reason; the result keeps the deepest of all the task's sketches, for a
+picture of how far planning got (``apl render --run``).
+
 A step whose controller has no continuous parameters (Blocks' Pick and Stack) gets one try:
 the simulator is deterministic, so its other tries would repeat the same action from the
 same state. Tried ``n_samples`` times, each such step multiplied the backtracking: a
@@ -67,9 +72,36 @@ class BilevelConfig:
             raise ValueError(f"timeout must be positive, got {self.timeout}")
 
 
+@dataclass(frozen=True)
+class PartialRefinement:
+    """How far the refinement of a sketch got before it failed: the actions that first
+    refined its longest refined prefix, and how many samples, in all, the step after that
+    prefix (the step that failed) drew."""
+
+    sketch: list[GroundOperator]
+    actions: list[Action]
+    samples: int
+
+    @property
+    def step(self) -> int:
+        """The index in the sketch of the step that failed."""
+        return len(self.actions)
+
+    def describe(self) -> str:
+        """``step 2 of 3, PickPlace1(b0, rob, t0, t1): none of its 40 samples reached its
+        subgoal``."""
+        where = f"step {self.step + 1} of {len(self.sketch)}, {self.sketch[self.step]!r}"
+        if not self.samples:
+            return f"{where}: the budget ran out before it was sampled"
+        if self.samples == 1:
+            return f"{where}: its one sample did not reach its subgoal"
+        return f"{where}: none of its {self.samples} samples reached its subgoal"
+
+
 @dataclass
 class BilevelResult:
-    """A refined plan, or why there is none."""
+    """A refined plan, or why there is none (and, where a sketch was tried, the deepest
+    partial refinement of the task's sketches)."""
 
     solved: bool
     actions: list[Action] = field(default_factory=list)
@@ -77,6 +109,7 @@ class BilevelResult:
     reason: str = ""
     planner_status: PlanStatus | None = None
     metrics: dict[str, float] = field(default_factory=dict)
+    partial: PartialRefinement | None = None
 
 
 Simulator = Callable[[State, Action], State]
@@ -136,6 +169,7 @@ class BilevelPlanner:
             return BilevelResult(False, reason="no operators to plan with")
         metrics: dict[str, float] = {"task_plan_s": 0.0, "sketches_tried": 0.0, "samples": 0.0}
         reasons: list[str] = []
+        partials: list[PartialRefinement] = []
         tried: list[list[GroundOperator]] = []
         status: PlanStatus | None = None
         for plan in self._sketches(task, init_atoms, name, clock, tried, metrics):
@@ -167,13 +201,17 @@ class BilevelPlanner:
                 reasons.append("sketch does not reach the goal")
                 continue
             budget = self.config.max_samples - int(metrics["samples"])
-            actions, used = self._refine(task.init, sketch, subgoals, rng, clock, budget)
+            actions, used = self._refine(
+                task.init, sketch, subgoals, rng, clock, budget, partials.append
+            )
             metrics["samples"] += used
             if actions is not None:
                 metrics["total_s"] = time.perf_counter() - start
                 return BilevelResult(True, actions, sketch, planner_status=status, metrics=metrics)
             tried.append(sketch)
-            reasons.append(f"could not refine {' '.join(map(repr, sketch))}")
+            reasons.append(
+                f"could not refine {' '.join(map(repr, sketch))}: {partials[-1].describe()}"
+            )
             if metrics["samples"] >= self.config.max_samples:
                 reasons.append(f"all {self.config.max_samples} refinement samples used")
                 break
@@ -182,8 +220,13 @@ class BilevelPlanner:
                 reasons.append(f"timed out during refinement ({clock.spent()} used)")
                 break
         metrics["total_s"] = time.perf_counter() - start
+        deepest = max(partials, key=lambda p: p.step, default=None)
         return BilevelResult(
-            False, reason="; ".join(reasons[-2:]), planner_status=status, metrics=metrics
+            False,
+            reason="; ".join(reasons[-2:]),
+            planner_status=status,
+            metrics=metrics,
+            partial=deepest,
         )
 
     def _sketches(
@@ -277,9 +320,11 @@ class BilevelPlanner:
         rng: np.random.Generator,
         clock: Clock,
         budget: int,
+        on_failure: Callable[[PartialRefinement], None] | None = None,
     ) -> tuple[list[Action] | None, int]:
         """Backtracking refinement with at most ``budget`` samples; returns the actions (or
-        None) and the samples drawn."""
+        None) and the samples drawn. When the sketch does not refine, ``on_failure`` gets
+        the deepest step reached."""
         n = len(sketch)
         states: list[State] = [init] + [init] * n
         actions: list[Action | None] = [None] * n
@@ -288,19 +333,29 @@ class BilevelPlanner:
         #: whether subgoal i+1 holds in states[i] itself, once asked: a failed action leaves
         #: the state as it was, and asking the classifiers again gives the same answer
         stays: list[bool | None] = [None] * n
+        #: the samples each step drew, and the first actions to reach the deepest step
+        drawn = [0] * n
+        prefix: list[Action] = []
         samples = 0
         i = 0
+
+        def failed() -> tuple[None, int]:
+            if on_failure is not None:
+                on_failure(PartialRefinement(list(sketch), prefix, drawn[len(prefix)]))
+            return None, samples
+
         while i < n:
             if tries[i] >= limits[i]:
                 if i == 0:
-                    return None, samples
+                    return failed()
                 tries[i] = 0
                 i -= 1
                 continue
             if samples >= budget or clock.expired():
-                return None, samples
+                return failed()
             tries[i] += 1
             samples += 1
+            drawn[i] += 1
             action = sketch[i].sample_action(states[i], rng)
             nxt = self.simulate(states[i], action)
             # subgoal ⊆ abstract(nxt), asking the classifiers about the subgoal's atoms only
@@ -316,6 +371,8 @@ class BilevelPlanner:
                 if i + 1 < n:
                     stays[i + 1] = None
                 i += 1
+                if i > len(prefix) and i < n:
+                    prefix = [a for a in actions[:i] if a is not None]
         return [a for a in actions if a is not None], samples
 
 
