@@ -31,6 +31,7 @@ import numpy as np
 
 from apl.abstraction import goal_holds
 from apl.domains.pybullet_world import Panda, Scene, TabletopArm
+from apl.domains.pybullet_world.scene import NAME_ABOVE_HAND, Camera, Label
 from apl.domains.pybullet_world.tabletop import (
     BLOCK,
     BLOCK_HALF,
@@ -151,9 +152,15 @@ class BlocksWorld:
         return self.read(state, blocks)
 
     def render(self, state: State, size: tuple[int, int] = (480, 360)) -> np.ndarray:
-        self.load(state)
+        """The table and arm from the front left, each block's name to its right and the
+        robot's above the hand."""
+        blocks = self.load(state)
         self.arm.pose()
-        return self.scene.image([0.4, 0.0, 0.12], 1.25, 55.0, -30.0, size)
+        labels = [
+            *self.scene.block_labels(blocks),
+            Label(state.objects_of(ROBOT)[0].name, self.arm.hand + NAME_ABOVE_HAND),
+        ]
+        return self.scene.image(Camera([0.45, 0.0, 0.12], 1.0, 55.0, -30.0, size), labels)
 
     def close(self) -> None:
         self.scene.close()

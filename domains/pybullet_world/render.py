@@ -1,6 +1,7 @@
 """Images of states and animations of plans, for any domain that renders.
 
-``plan_frames`` simulates a plan and renders the state before it and after every action;
+``plan_states`` simulates a plan: the state before it and after every action, which
+``plan_frames`` renders; domains name their objects in each image (:mod:`apl.pictures`);
 ``save_gif`` writes frames as an animated GIF and ``save_png`` one image, both with Pillow
 (already installed as a dependency of matplotlib). The ``apl render`` command calls these.
 """
@@ -17,13 +18,17 @@ from apl.domain import Domain
 from apl.structs import Action, State
 
 
+def plan_states(domain: Domain, state: State, actions: Sequence[Action]) -> list[State]:
+    """``state`` and the state after each action of ``actions``, simulated in turn."""
+    states = [state]
+    for action in actions:
+        states.append(domain.simulate(states[-1], action))
+    return states
+
+
 def plan_frames(domain: Domain, state: State, actions: Sequence[Action]) -> list[np.ndarray]:
     """Render ``state`` and the state after each action of ``actions``, simulated in turn."""
-    frames = [domain.render(state)]
-    for action in actions:
-        state = domain.simulate(state, action)
-        frames.append(domain.render(state))
-    return frames
+    return [domain.render(s) for s in plan_states(domain, state, actions)]
 
 
 def save_png(image: np.ndarray, path: str | Path) -> None:

@@ -18,12 +18,14 @@ has fewer, so one scene serves tasks with any number of blocks.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
 import pybullet_data
 
-from apl.structs import Array
+from apl.pictures import Side, Tag, draw_names
+from apl.structs import Array, Object
 
 #: a 3D point or vector, as a list or an array
 Vec = Sequence[float] | Array
@@ -43,6 +45,14 @@ SNAP_DISTANCE = 1e-3
 
 _PARK_Z = 50.0
 
+#: the camera's field of view (degrees) and its near and far planes (metres)
+_FOV, _NEAR, _FAR = 50.0, 0.05, 20.0
+#: a label's point is hidden when the image shows something this much nearer (metres)
+#: there; a point inside an object (a block's centre) is nearer than that to its surface
+HIDDEN = 0.08
+#: a robot's name stands this far above its hand, clear of the gripper
+NAME_ABOVE_HAND = np.array([0.0, 0.0, 0.12])
+
 #: block i in a state (objects sorted by name) is drawn in colour i
 BLOCK_COLORS = (
     (0.90, 0.20, 0.20, 1.0),
@@ -54,6 +64,62 @@ BLOCK_COLORS = (
     (0.95, 0.50, 0.10, 1.0),
     (0.55, 0.35, 0.20, 1.0),
 )
+
+
+@dataclass(frozen=True)
+class Label:
+    """An object's name and the point in the world that it labels; ``always`` draws it even
+    where something nearer hides the point (a robot's arm over it, seen from above)."""
+
+    name: str
+    point: Vec
+    side: Side = "above"
+    always: bool = False
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Where the TinyRenderer looks from: PyBullet's target point, distance, yaw and pitch
+    (degrees, z up), and the image's (width, height) in pixels."""
+
+    target: Vec
+    distance: float
+    yaw: float
+    pitch: float
+    size: tuple[int, int] = (480, 360)
+
+    def view(self) -> list[float]:
+        """The view matrix, column-major as PyBullet gives it."""
+        return list(
+            p.computeViewMatrixFromYawPitchRoll(
+                list(self.target), self.distance, self.yaw, self.pitch, 0.0, 2
+            )
+        )
+
+    def projection(self) -> list[float]:
+        """The projection matrix, column-major."""
+        width, height = self.size
+        return list(p.computeProjectionMatrixFOV(_FOV, width / height, _NEAR, _FAR))
+
+    def tag(self, label: Label, depth: np.ndarray) -> Tag | None:
+        """The label's name at the pixel of its point, or None when the point lies outside
+        the image or (unless the label is ``always`` drawn), by the depth buffer ``depth``
+        of the camera's image, behind something more than :data:`HIDDEN` nearer than it."""
+        view = np.reshape(self.view(), (4, 4)).T
+        eye = view @ np.array([*label.point, 1.0])
+        clip = np.reshape(self.projection(), (4, 4)).T @ eye
+        if clip[3] <= 0:
+            return None
+        x, y = clip[:2] / clip[3]
+        width, height = self.size
+        col, row = (x + 1) / 2 * width, (1 - y) / 2 * height
+        if not (0 <= col < width and 0 <= row < height):
+            return None
+        buffer = float(depth[int(row), int(col)])
+        nearest = _FAR * _NEAR / (_FAR - (_FAR - _NEAR) * buffer)  # OpenGL's depth, linear
+        if nearest < -eye[2] - HIDDEN and not label.always:
+            return None
+        return Tag(label.name, (col, row), label.side)
 
 
 class Scene:
@@ -219,32 +285,28 @@ class Scene:
 
     # -- camera ---------------------------------------------------------------------------
 
-    def image(
-        self,
-        target: Sequence[float],
-        distance: float,
-        yaw: float,
-        pitch: float,
-        size: tuple[int, int] = (480, 360),
-    ) -> np.ndarray:
-        """An RGB image (height, width, 3) uint8 from the TinyRenderer, which needs no display."""
-        width, height = size
-        cid = self.client
-        view = p.computeViewMatrixFromYawPitchRoll(
-            target, distance, yaw, pitch, 0.0, 2, physicsClientId=cid
-        )
-        proj = p.computeProjectionMatrixFOV(50.0, width / height, 0.05, 20.0, physicsClientId=cid)
-        _, _, rgba, _, _ = p.getCameraImage(
+    def image(self, camera: Camera, labels: Sequence[Label] = ()) -> np.ndarray:
+        """An RGB image (height, width, 3) uint8 from the TinyRenderer, which needs no
+        display, with the name of each of ``labels`` the camera sees drawn by its point."""
+        width, height = camera.size
+        _, _, rgba, depth, _ = p.getCameraImage(
             width,
             height,
-            view,
-            proj,
+            camera.view(),
+            camera.projection(),
             renderer=p.ER_TINY_RENDERER,
             lightDirection=[0.5, 0.3, 1.0],
             shadow=0,
-            physicsClientId=cid,
+            physicsClientId=self.client,
         )
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+        image = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+        depth = np.reshape(depth, (height, width))
+        tags = [camera.tag(label, depth) for label in labels]
+        return draw_names(image, [t for t in tags if t is not None])
+
+    def block_labels(self, blocks: Sequence[Object], side: Side = "right") -> list[Label]:
+        """A label at the centre of each block in use (``blocks`` in scene order)."""
+        return [Label(b.name, self.block_position(i), side) for i, b in enumerate(blocks)]
 
     def close(self) -> None:
         if self.client >= 0 and p.isConnected(self.client):

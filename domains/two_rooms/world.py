@@ -48,10 +48,13 @@ at most 0.3 m to either side (where the arm reaches the knob).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from apl.abstraction import goal_holds
 from apl.domains.pybullet_world import Panda, Scene, TabletopArm
+from apl.domains.pybullet_world.scene import NAME_ABOVE_HAND, Camera, Label
 from apl.domains.pybullet_world.tabletop import (
     BLOCK,
     BLOCK_HALF,
@@ -89,6 +92,9 @@ DIAL_ROOM = ((0.2, 1.8), (3.7, 5.3))
 CART_HALF = 0.15
 LAMP_ON, LAMP_OFF = (1.0, 0.85, 0.1, 1.0), (0.2, 0.2, 0.25, 1.0)
 WALL_HEIGHT = 0.3
+#: the close view looks at the point this far ahead of the base (metres), which at the
+#: table station is the work area's near edge
+_FOLLOW_AHEAD = 0.4
 
 NEXT_TO_TABLE = Predicate("NextToTable", (ROBOT,))
 NEXT_TO_DIAL = Predicate("NextToDial", (ROBOT, DIAL))
@@ -273,17 +279,30 @@ class TwoRoomsWorld:
         return self.read(state, *loaded)
 
     def render(self, state: State, size: tuple[int, int] = (960, 360)) -> np.ndarray:
-        """The two rooms from above (left) beside a close view of the table (right)."""
-        self.load(state)
+        """The two rooms from above (left), the robot and dial named, beside a close view
+        that follows the robot (right), from behind it on its left (at the table station,
+        a view of the table), naming every object it shows."""
+        blocks, robot, dial = self.load(state)
         self.arm.pose()
         lit = self._level >= LIGHT_THRESHOLD
         self.scene.recolor(self.lamp, LAMP_ON if lit else LAMP_OFF)
         width, height = size
         half = (width // 2, height)
-        rooms = self.scene.image([1.0, 2.75, 0.0], 5.2, -90.0, -89.0, half)
-        x, y = TABLE.to_world(0.5, 0.5)
-        table = self.scene.image([x - 0.1, y, TABLE.top + 0.1], 1.3, 60.0, -35.0, half)
-        return np.concatenate([rooms, table], axis=1)
+        hand = home(self._base)
+        x, y, rot = self._base
+        knob = state[dial][:2]
+        named = [
+            Label(robot.name, hand + NAME_ABOVE_HAND),
+            Label(dial.name, [knob[0], knob[1], KNOB_Z + 0.03]),
+        ]
+        overview = [replace(label, always=True) for label in named]
+        rooms = self.scene.image(Camera([1.0, 2.75, 0.0], 5.2, -90.0, -89.0, half), overview)
+        ahead = np.array([np.cos(rot), np.sin(rot)]) * _FOLLOW_AHEAD
+        follow = Camera(
+            [x + ahead[0], y + ahead[1], TABLE.top + 0.1], 1.3, 60.0 + np.degrees(rot), -35.0, half
+        )
+        close = self.scene.image(follow, [*self.scene.block_labels(blocks), *named])
+        return np.concatenate([rooms, close], axis=1)
 
     def close(self) -> None:
         self.scene.close()
