@@ -1,29 +1,28 @@
 """``apl render``: a picture of a task's initial state, or a GIF of a plan for it: the scripted
-demonstration, or with ``--run`` the plan a learning run's models find."""
+demonstration, or with ``--run`` the plan a learning run's models find. Objects are named
+in every picture, and each caption gives the goal; a plan's last frame says whether the
+expert finds the goal reached. For a task the run's models do not solve, the pictures
+show the deepest partial refinement planning found, captioned with the step that failed,
+and the command exits 0 after a line saying so."""
 
 from __future__ import annotations
 
-import textwrap
-from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 import typer
-from PIL import Image, ImageDraw, ImageFont
 
 from apl.config import MAX_TASKS
 from apl.domain import SPLITS
-from apl.evaluation import plan_steps, plan_task
+from apl.evaluation import plan_task
+from apl.operators import GroundOperator
+from apl.pictures import captioned, goal_status, goal_text, plan_captions, step_text
 from apl.planning.bilevel import BilevelConfig
+from apl.structs import Action
 
 from .app import app
 from .common import PluginsOption, TrustRunOption, fail, registry
 from .options import plugin_choice
 from .plan import make_domain, make_planner
-
-#: pixels of the caption band under each frame (two lines), and of a character, about
-_CAPTION_PX = 32
-_CHAR_PX = 7
 
 
 @app.command()
@@ -34,16 +33,28 @@ def render(
     task: int = typer.Option(0, min=0, max=MAX_TASKS - 1, help="Index of the task in its stream."),
     split: str = typer.Option("test", help=f"Task stream: {', '.join(SPLITS)}."),
     seed: int = typer.Option(0, help="Seed of the task stream (and, with --run, of planning)."),
-    out: Path = typer.Option(None, help="PNG file for the initial state."),
+    out: Path = typer.Option(
+        None,
+        help="PNG file for the initial state, captioned with the goal (with --run, for a "
+        "task not solved: the state where planning's deepest partial refinement stopped).",
+    ),
     video: Path = typer.Option(
-        None, help="GIF file of the plan, each frame captioned with the action that led to it."
+        None,
+        help="GIF file of the plan, each frame captioned with the step that led to it; the "
+        "last says whether the goal is reached.",
     ),
     run: Path = typer.Option(
         None,
         "--run",
         help="Animate the plan this learning run's models find for evaluation task --task "
         "(the plan `apl plan --run RUN --seed SEED --out DIR` writes to DIR/plans), "
-        "not the scripted demonstration.",
+        "not the scripted demonstration; for a task they do not solve, the deepest partial "
+        "refinement (exit 0).",
+    ),
+    max_samples: int = typer.Option(
+        BilevelConfig.max_samples,
+        min=1,
+        help="With --run: refinement samples per task, as `apl plan --max-samples` takes.",
     ),
     plugins: list[Path] = PluginsOption,
     trust_run: bool = TrustRunOption,
@@ -58,7 +69,9 @@ def render(
         fail("--trust-run goes with --run RUN: it lets that run's config.json name code")
     if run is not None and split != "test":
         fail("--run plans for the evaluation tasks: leave out --split (it is test)")
-    from apl.domains.pybullet_world.render import plan_frames, save_gif, save_png
+    if run is None and max_samples != BilevelConfig.max_samples:
+        fail("--max-samples goes with --run RUN: without it the demonstration is drawn")
+    from apl.domains.pybullet_world.render import plan_states, save_gif, save_png
 
     reg = registry(plugins)
     if run is None:
@@ -67,42 +80,44 @@ def render(
         from apl.loop import learned_planner  # torch: seconds to import
 
         dom, bilevel = learned_planner(
-            run, reg, make_planner(reg, "portfolio"), BilevelConfig(), trust=trust_run
+            run,
+            reg,
+            make_planner(reg, "portfolio"),
+            BilevelConfig(max_samples=max_samples),
+            trust=trust_run,
         )
     chosen = dom.sample_tasks(split, task + 1, seed)[task]
-    if out is not None:
-        save_png(dom.render(chosen.init), out)
+    title = f"task {task} ({split}, seed {seed}): initial state"
+    actions: list[Action] = []
+    sketch: list[GroundOperator | None] = []
+    failure = ""
+    if run is not None:
+        result = plan_task(bilevel, chosen, task, seed)
+        if result.solved:
+            actions, sketch = result.actions, list(result.sketch)
+        else:
+            typer.echo(f"test task {task} not solved: {result.reason}")
+            failure = f"not solved: {result.reason}"
+            if result.partial is not None:
+                actions, sketch = result.partial.actions, list(result.partial.sketch)
+                failure = f"not solved: {result.partial.describe()}"
+    elif video is not None:
+        actions = dom.demonstrate(chosen)
+        sketch = [None] * len(actions)
+    states = plan_states(dom, chosen.init, actions)
+    ending = goal_status(states[-1], chosen.goal, dom.expert_interpretation())
+    steps = [
+        step_text(i, len(sketch), action, op)
+        for i, (action, op) in enumerate(zip(actions, sketch, strict=False), 1)
+    ]
+    captions = plan_captions(title, chosen.goal, steps, f"{failure}\n{ending}".strip())
+    if out is not None:  # the initial state, or where planning stopped short of the goal
+        start = f"{title}\n{goal_text(chosen.goal)}"
+        shown, caption = (states[-1], captions[-1]) if failure else (chosen.init, start)
+        save_png(captioned([dom.render(shown)], [caption])[0], out)
         typer.echo(f"wrote {out}")
     if video is not None:
-        if run is None:
-            actions = dom.demonstrate(chosen)
-            steps = [repr(a) for a in actions]
-        else:
-            result = plan_task(bilevel, chosen, task, seed)
-            if not result.solved:
-                fail(f"{run}'s models found no plan for test task {task}: {result.reason}", 1)
-            actions = result.actions
-            steps = [f"{s} {a!r}" for s, a in zip(plan_steps(result.sketch), actions, strict=True)]
-        frames = plan_frames(dom, chosen.init, actions)
-        captions = [f"task {task}: initial state"] + [
-            f"{i}/{len(steps)}: {step}" for i, step in enumerate(steps, 1)
-        ]
-        save_gif(captioned(frames, captions), video)
+        frames = captioned([dom.render(s) for s in states], captions)
+        save_gif(frames, video)
         typer.echo(f"wrote {video} ({len(frames)} frames)")
     dom.close()
-
-
-def captioned(frames: Sequence[np.ndarray], captions: Sequence[str]) -> list[np.ndarray]:
-    """Each frame with a white band beneath holding its caption (wrapped to the width)."""
-    font = ImageFont.load_default(size=11)
-    result = []
-    for frame, caption in zip(frames, captions, strict=True):
-        height, width = frame.shape[:2]
-        image = Image.new("RGB", (width, height + _CAPTION_PX), "white")
-        image.paste(Image.fromarray(frame), (0, 0))
-        lines = textwrap.wrap(caption, width=width // _CHAR_PX)[:2]
-        ImageDraw.Draw(image).multiline_text(
-            (4, height + 3), "\n".join(lines), fill="black", font=font
-        )
-        result.append(np.asarray(image))
-    return result

@@ -1,11 +1,13 @@
 """Plans a user can see (issue 17 item 1): ``apl plan --out`` writes each plan found, in a
 file a validator reads, and its continuous actions; ``--json`` gives each task's outcome
-and reason; ``apl pddl --run`` prints a run's learned domain; ``apl render --run``
-animates the learned models' plan for a task."""
+and reason (log.txt names the step of a sketch that did not refine); ``apl pddl --run``
+prints a run's learned domain; ``apl render --run`` animates the learned models' plan for
+a task, or, for a task they do not solve, the deepest partial refinement."""
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -24,10 +26,10 @@ timeout = 2.0
 """
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("expert_run")
-    (folder / "run.toml").write_text(EXPERT_RUN)
+def _learn(folder: Path, config: str) -> Path:
+    """The run ``config`` makes in ``folder``/run, with the expert's predicates and no
+    exploration, evaluated on two tasks."""
+    (folder / "run.toml").write_text(config)
     result = apl_here(
         "learn", "--config", folder / "run.toml", "--approach", "no-explore",
         "--classifier", "expert:pickplace1d", "--transitions", "0", "--tasks", "2",
@@ -35,6 +37,11 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     return folder / "run"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _learn(tmp_path_factory.mktemp("expert_run"), EXPERT_RUN)
 
 
 def _validates(out: Path, index: int) -> bool:
@@ -110,3 +117,31 @@ def test_render_run_animates_the_learned_plan(run_dir: Path, tmp_path: Path) -> 
         caption = animation.convert("L").crop((0, 240, width, height))  # under the 240-px frame
         darkest = caption.getextrema()[0]  # an "L" image's extrema: (min, max)
         assert height > 240 and isinstance(darkest, int) and darkest < 100  # dark text, white band
+
+
+def test_log_txt_names_the_step_that_failed(tmp_path: Path) -> None:
+    """With one refinement sample a task, the run's evaluation fails; log.txt says at
+    which step of which sketch."""
+    run = _learn(tmp_path, EXPERT_RUN + "max_samples = 1\n")
+    log = (run / "log.txt").read_text()
+    assert re.search(r"planning failure: could not refine .*: step \d+ of \d+, \w+\(", log), log
+
+
+def test_render_run_draws_the_partial_refinement_of_a_failed_task(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    """With one refinement sample the models solve no task; the PNG and GIF are written
+    all the same (exit 0), the GIF one frame per refined step, after a line saying the
+    task was not solved at which step."""
+    png, gif = tmp_path / "failed.png", tmp_path / "failed.gif"
+    result = apl_here(
+        "render", "--run", run_dir, "--task", "1", "--max-samples", "1", "--out", png,
+        "--video", gif,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    note = result.stdout.splitlines()[0]
+    assert note.startswith("test task 1 not solved: could not refine ") and " of " in note
+    with Image.open(png) as image:
+        assert image.size[1] > 240  # a caption band under the 240-px frame
+    with Image.open(gif) as animation:
+        assert 1 <= getattr(animation, "n_frames", 1) <= len(note.split(") ")) + 1
