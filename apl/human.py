@@ -4,8 +4,9 @@ For each state the robot asks about, the person sees where the run stands (the e
 the transitions taken of the budget), the objects' features and, when the domain can
 render, the path of a picture of the state saved in the run directory. Then each atom is
 asked in turn, with a counter (query k of n in this state, answers given so far), the
-predicate's meaning in words (the domain's ``predicate_meanings``, its arguments named)
-and the features of the atom's arguments, and answered with y, n or s (skip).
+predicate's meaning in words (the domain's ``predicate_meanings``, its arguments named),
+the features of the atom's arguments and a picture of the question (the atom in its
+caption, its arguments marked), and answered with y, n or s (skip).
 
 Every answer is appended to ``human_answers.jsonl`` in the run directory and flushed to
 disk at once, keyed by the state's exact features and the atom, so a run that is
@@ -75,8 +76,10 @@ class HumanExpert:
     """Asks a person; remembers every answer on disk.
 
     ``meanings`` maps a predicate's name to its meaning in words (a domain's
-    ``predicate_meanings``); ``position``, when set (the learning loop sets it), says where
-    the run stands, for the counter shown with each state."""
+    ``predicate_meanings``); ``picture``, when given, draws each question's picture: the
+    state with a caption and the named objects marked (:func:`apl.pictures.picture`);
+    ``position``, when set (the learning loop sets it), says where the run stands, for the
+    counter shown with each state."""
 
     def __init__(
         self,
@@ -85,9 +88,11 @@ class HumanExpert:
         stdin: TextIO | None = None,
         stdout: TextIO | None = None,
         meanings: Mapping[str, str] | None = None,
+        picture: Callable[[State, str, Sequence[Object]], np.ndarray] | None = None,
     ) -> None:
         self.run_dir = run_dir
         self.render = render
+        self.picture = picture
         self.stdin = stdin or sys.stdin
         self.stdout = stdout or sys.stdout
         self.meanings: Mapping[str, str] = meanings or {}
@@ -136,6 +141,9 @@ class HumanExpert:
             self._show(state, key, len(query) - len(todo))
         for number, atom in enumerate(todo, start=1):
             self._explain(state, atom, f"query {number} of {len(todo)} in this state")
+            if self.picture is not None:
+                image = self.picture(state, f"Is {atom} true?", atom.objects)
+                self._save(image, f"{key}-{number}", "picture of the question")
             self._record(key, atom, self._ask(atom))
         answers = []
         for atom in query:
@@ -158,15 +166,20 @@ class HumanExpert:
             except NotImplementedError:
                 image = None
             if image is not None:
-                import matplotlib.pyplot as plt
-
-                path = self.run_dir / "queries" / f"{key}.png"
-                path.parent.mkdir(parents=True, exist_ok=True)
-                plt.imsave(path, image)
-                out.write(f"  picture: {path}\n")
+                self._save(image, key, "picture")
         if reused:
             out.write(f"  ({reused} atom(s) of this state have saved answers, not asked again)\n")
         out.flush()
+
+    def _save(self, image: np.ndarray, name: str, what: str) -> None:
+        """Write ``image`` as ``queries/NAME.png`` in the run directory and say where."""
+        import matplotlib.pyplot as plt
+
+        path = self.run_dir / "queries" / f"{name}.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        plt.imsave(path, image)
+        self.stdout.write(f"  {what}: {path}\n")
+        self.stdout.flush()
 
     def _explain(self, state: State, atom: GroundAtom, counter: str) -> None:
         """What the person needs to answer ``atom``: the ``counter``, the answers given so

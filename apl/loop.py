@@ -65,6 +65,7 @@ from apl.learning.models import Models
 from apl.operators import Operator
 from apl.owned import open_no_follow
 from apl.pddl.reader import read_domain, read_domain_file
+from apl.pictures import picture
 from apl.planning.bilevel import BilevelConfig, BilevelPlanner
 from apl.planning.planner import TaskPlanner
 from apl.registry import KINDS, PluginError, Registry
@@ -125,7 +126,12 @@ def build(config: LearnConfig, registry: Registry, run_dir: Path) -> Parts:
     )
     expert: Expert
     if config.expert == "human":
-        expert = HumanExpert(run_dir, render=domain.render, meanings=domain.predicate_meanings)
+        expert = HumanExpert(
+            run_dir,
+            render=domain.render,
+            meanings=domain.predicate_meanings,
+            picture=functools.partial(picture, domain),
+        )
     else:
         expert = OracleExpert(domain.expert_interpretation(), config.label_noise, config.seed)
     bilevel = BilevelConfig(config.n_abstract, config.n_samples, config.timeout, config.max_samples)

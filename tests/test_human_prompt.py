@@ -5,18 +5,22 @@ gives every predicate a meaning."""
 
 from __future__ import annotations
 
+import functools
 import io
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from apl.abstraction import all_ground_atoms
 from apl.config import LearnConfig
 from apl.domain import Domain
 from apl.domains.pickplace1d import PickPlace1D
 from apl.domains.pickplace1d.world import BLOCK, COVERS, HAND_EMPTY, HOLDING, ROBOT, TARGET
-from apl.human import HumanExpert, Position, meaning_of
+from apl.human import HumanExpert, Position, meaning_of, state_key
 from apl.loop import Run, build
+from apl.pictures import picture
 from apl.registry import Registry
 from apl.structs import Object, State
 
@@ -113,3 +117,32 @@ def test_a_run_with_a_person_gives_the_domain_s_meanings_and_the_counter(tmp_pat
     assert parts.expert.position is not None
     assert parts.expert.position() == Position(1, run.max_episodes, 0, 6)
     assert str(parts.expert.position()) == "episode 1 of 2, transitions 0 of 6"
+
+
+def test_each_question_has_a_picture_with_the_atom_asked_and_its_arguments_marked(
+    tmp_path: Path,
+) -> None:
+    """With the domain's question pictures (as ``apl learn --expert human`` gives), each
+    question writes its own picture, captioned and with its arguments marked, beside the
+    state's."""
+    domain = PickPlace1D()
+    state = domain.sample_task("test", np.random.default_rng(0)).init
+    atoms = [a for a in all_ground_atoms(domain.predicates, state.objects) if a.predicate == COVERS]
+    shown = io.StringIO()
+    person = HumanExpert(
+        tmp_path,
+        render=domain.render,
+        stdin=io.StringIO("y\nn\ny\nn\n"),
+        stdout=shown,
+        picture=functools.partial(picture, domain),
+    )
+    person.answer(state, atoms)
+    key = state_key(state)
+    paths = [tmp_path / "queries" / f"{key}-{n}.png" for n in (1, 2)]
+    for path in paths:
+        assert f"  picture of the question: {path}\n" in shown.getvalue() and path.is_file()
+    plain = plt.imread(tmp_path / "queries" / f"{key}.png")
+    first, second = (plt.imread(path) for path in paths)
+    assert first.shape[0] > plain.shape[0]  # a caption band beneath the state
+    assert not np.array_equal(first, second)  # another atom: another caption and marks
+    domain.close()
