@@ -56,11 +56,9 @@ SAMPLER_RESTARTS = 8
 SAMPLER_WARM_ITERATIONS = 250
 #: refinement samples per task: the work budget of bilevel planning (apl/planning/bilevel.py)
 MAX_SAMPLES = 2000
-#: refinement samples per GLIB goal plan. GLIB's plans of 40 transitions of Blocks and Two
-#: Rooms (seed 0, session 9) that reached their goal used at most 21 and 14; the failed
-#: ones 0-8, or 40-66 where a sketch backtracked, at 7-9 ms a sample idle. 30 decides
-#: every such plan as the 1-s clock did on an idle machine, in about 0.25 s, so the clock
-#: fires only on a machine over 4x slower (it had, at 46-50 samples, under load)
+#: refinement samples per GLIB goal plan: a count, not the clock, decides each plan, so a
+#: run does not depend on the machine's load; 30 is above what plans that reach their goal
+#: use, and the 1-s clock binds only on a machine over 4x slower (docs/reliability.md)
 GLIB_MAX_SAMPLES = 30
 EXPERTS = ("oracle", "human")
 #: how an exploration episode ends: at the domain's horizon, the paper's h (the explorer
@@ -401,8 +399,8 @@ class LearnConfig:
         return dict(_upgraded(data, str(path)))
 
 
-#: keys that configs written before 18 December 2026 have (the study's committed cells),
-#: and the planner option each became
+#: keys that older builds' configs have (the study's committed cells), and the planner
+#: option each became
 _PLANNER_KEYS = {"planner_command": "command", "planner_memory_mb": "memory_mb"}
 
 

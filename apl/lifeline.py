@@ -2,8 +2,8 @@
 
 A sweep's Dask nanny kills a worker that does not stop within a few seconds of Ctrl-C with
 SIGKILL. The worker's forked evaluation child (apl.background) and that child's planner
-process then ran on with init as their parent, for minutes, on cores the next run needed
-(seen in session 11: two evaluation children and a SymK search left behind by one Ctrl-C).
+process would then run on with init as their parent, for minutes, on cores the next run
+needs (one Ctrl-C can leave two evaluation children and a SymK search behind).
 On Linux the kernel can send a child a signal when its parent dies (``PR_SET_PDEATHSIG``);
 elsewhere nothing is set, and such a child still ends when its own work or limits do.
 

@@ -608,8 +608,8 @@ class Run:
         evaluating would then advance the generator that exploration goes on to use, and
         only this process's copy counts. A task's outcome does not depend on where or
         after which others it is judged, so neither setting changes a result, but for
-        tasks a time limit decides (docs/performance.md, session 20: with both hardware
-        threads busy a CPU second buys less work).
+        tasks a time limit decides: with both hardware threads busy a CPU second buys less
+        work (docs/notes/2026-12-21-performance-s20-eval-workers.md).
         """
         assert self._pending is None, "settle the evaluation in flight first"
         learner = self.parts.learner

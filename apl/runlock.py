@@ -2,8 +2,8 @@
 sweep cell; and a lock held while a cell is added to a results folder.
 
 Two processes writing one run folder interleave its files: a run of seed 4 started on a
-folder where seed 3 was running ended with seed 4's config and seed 3's checkpoint and
-metrics (issue 16). The lock is an ``flock`` on ``RUN/.apl.lock``, which the system
+folder where seed 3 was running would end with seed 4's config and seed 3's checkpoint
+and metrics. The lock is an ``flock`` on ``RUN/.apl.lock``, which the system
 releases when its process ends, however it ends, so a killed run never leaves a stale
 lock. While the folder is owned the file holds the owner's pid, for the refusal's
 message; on release it holds again what it held before, so a command refused after

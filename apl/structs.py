@@ -147,9 +147,9 @@ class State:
 
         ``np.allclose(rtol=0)``'s test (equal infinities are close, NaN is not), written as
         three ufuncs over the concatenated features: lookahead asks this after every
-        sampled step (did the action change anything?), and one ``np.allclose`` per object
-        was 12% of a Two Rooms run's exploration (a state of 5 objects: 348 us, against 18
-        us for this, in session 14).
+        sampled step (did the action change anything?), where one ``np.allclose`` per
+        object costs about 20 times as much
+        (docs/notes/2026-12-18-performance-s14-bags-allclose.md).
         """
         if list(self._data) != list(other._data):
             return False

@@ -6,7 +6,8 @@ operator of its own, with a spurious extra effect, which the planner then prefer
 it achieves more (docs/results.md, "Spurious operators in Blocks"). The paper's query
 policy cannot see such an error: it asks where the ensemble is unsure, and these atoms are
 misjudged with confidence. A count or share rule on the partitions cannot tell such a
-cluster from a rare right operator either (docs/performance.md, session 21).
+cluster from a rare right operator either
+(docs/notes/2026-12-22-performance-s21-spurious-operators.md).
 
 An effect check asks instead about the atoms an operator claims to change. After an
 episode's retraining, for each learned operator and each of its first ``per_operator`` transitions

@@ -3,9 +3,9 @@
 The ensemble's members (plugins/classifiers/neural.py) and the samplers' restarts
 (apl/learning/sampler_learning.py) are k small networks trained together, their weights
 stacked into (k, in, out) and biases into (k, 1, out). Both differentiate by hand, since
-for networks this small autograd's bookkeeping cost as much as the arithmetic
-(docs/performance.md, session 19); they differ only in the loss on the last layer's
-output, so each computes its own output gradient and hands it to :func:`backward`.
+for networks this small autograd's bookkeeping costs as much as the arithmetic
+(docs/notes/2026-12-21-performance-s19-numpy-fits.md); they differ only in the loss on
+the last layer's output, so each computes its own output gradient and hands it to :func:`backward`.
 """
 
 from __future__ import annotations

@@ -244,8 +244,8 @@ def _train(
     Written in numpy, float32, with the gradient by hand (:func:`_nll_and_grad`) and one
     Adam update over a flat buffer holding every weight: a step of these small networks
     was mostly autograd's bookkeeping and ``torch.optim.Adam``'s per-tensor loop, and a
-    warm start (250 steps of one network) took about a third of torch's time this way
-    (docs/performance.md, session 19). The update is ``torch.optim.Adam``'s.
+    warm start (250 steps of one network) takes about a third of torch's time this way
+    (docs/notes/2026-12-21-performance-s19-numpy-fits.md). The update is ``torch.optim.Adam``'s.
     """
     shift, scale = stats["x_shift"].numpy(), stats["x_scale"].numpy()
     Xn = (np.asarray(X, dtype=np.float32) - shift) / scale

@@ -4,10 +4,10 @@ apl grounds an operator with distinct objects only (:func:`apl.operators.typed_t
 its controllers act on one block at a time, and a learned operator such as
 ``Stack2(?robot, ?block0, ?block1, ?block2)`` describes three different blocks. PDDL lets
 a planner bind one object to two parameters of the same type, so the planner searched a
-larger task than apl's, and returned sketches apl could only throw away. Early in a
-Blocks run (the 60-transition checkpoint of seed 0) the learned operators of three block
-parameters grounded to 216 actions each instead of 120, and most of SymK's eight
-sketches per task bound one block twice (docs/performance.md, session 6).
+larger task than apl's, and returned sketches apl could only throw away: early in a
+Blocks run the learned operators of three block parameters ground to 216 actions each
+instead of 120, and most of SymK's sketches bind one block twice
+(docs/notes/2026-12-17-performance-s06-distinct-objects.md).
 
 The rule stays within ``:strips :typing``, so every planner reads it: one static
 predicate per type, ``apl_distinct_<type>``, true of every ordered pair of two different

@@ -284,7 +284,7 @@ NOISE_LEVELS = (0.1, 0.2)
 
 
 def beyond_paper(groups: Groups) -> list[Verdict]:
-    """apl's answers to the two open problems the paper names (issue 19), judged by the
+    """apl's answers to the two open problems the paper names, judged by the
     same rules: the hybrid explorer against lookahead (``main``) and GLIB in the two
     domains where GLIB is competitive, and BALD queries against entropy under label
     noise in PickPlace1D."""
