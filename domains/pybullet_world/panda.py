@@ -12,7 +12,7 @@ summed lengths of its links from the shoulder to the grasp point) is refused bef
 kinematics runs: no pose reaches it. Evaluating a Two Rooms run whose learned TurnOnDial
 did not need the robot at the dial, 15,564 of 16,028 turns missed the knob, most from the
 other room, and their four rounds of inverse kinematics each were half the simulation's
-time (session 18, docs/performance.md).
+time (docs/notes/2026-12-21-performance-s18-evaluation-shortcuts.md).
 """
 
 from __future__ import annotations

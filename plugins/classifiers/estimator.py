@@ -1,4 +1,4 @@
-"""What the built-in classifiers share as scikit-learn estimators (issue 17 item 2).
+"""What the built-in classifiers share as scikit-learn estimators.
 
 :class:`BinaryClassifier` makes a predicate classifier a scikit-learn classifier: it is a
 ``ClassifierMixin`` + ``BaseEstimator`` (so ``get_params``, ``set_params``, ``clone``,

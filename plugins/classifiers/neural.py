@@ -12,15 +12,15 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
 
 * balancing (``common_per_rare``): with a number r, each member trains on every example
   of the rarer class and on up to r times as many of the other class, drawn with the
-  member's own seed (the authors' code balances 1:1; r = 3 was the default until issue
-  14). The default, None, trains every member on every row. For a sparse predicate such
+  member's own seed (the authors' code balances 1:1). The default, None, trains every
+  member on every row. For a sparse predicate such
   as Blocks' ``On`` (a tenth of its pairs true) r = 3 left each member a third of the
   negatives, and the members learned the ``clear`` bits as a shortcut that fails on
   5-6-block scenes (trained on every atom of 20 demonstrations: 89 wrong ``On`` atoms of
   5,720 against 1 with every row). In PickPlace1D's ``main`` runs the common class is
   rarely more than three times the rare one, so r = 3 took nearly every row there anyway
   (seed 0, 60 transitions: 47/50 with r = 3, 48/50 with every row).
-* resampling (``bootstrap``, on by default since issue 14): each member trains on a
+* resampling (``bootstrap``, on by default): each member trains on a
   bootstrap resample of its rows (Breiman's bagging), so members also differ in the data
   they saw, not only in their initial weights. Fitted to the per-row tolerance on every
   row, members agree wherever the rows push them the same way, right or wrong: Blocks
@@ -48,23 +48,23 @@ the learned predicates generalise (measured in docs/results.md and docs/architec
 
 Members are trained together: their weights are stacked into (k, ...) arrays and one
 batched matmul per layer runs every member's forward pass (numpy's under L-BFGS, the
-default, ``torch.baddbmm`` under Adam). The loss is the sum of the
-members' mean binary cross-entropies, so each member's gradient is exactly its own, and
-Adam, being elementwise, then updates each member as if it were trained alone: the
-batched ensemble computes what a loop over members computes, only faster, up to rounding.
-Batched kernels round differently for different batch sizes, and a fit amplifies that, so
-a member's final weights depend on how many members share its batch (docs/performance.md,
-session 8): changing the batching is a change of results. How many members share a batch
-depends on the data: about 10,000 rows x members per batch (``batch_rows``), so all ten
-for PickPlace1D's few hundred examples. Past that the activations outgrow the CPU cache and
-one big batch is slower than a loop; measured (CPU ms per step of all ten members, best of
-3): 500 rows: loop 5.6, batches of 10: 1.6; 2,000 rows: loop 10.1, of 5: 5.4, of 10: 7.6;
-5,000 rows: loop 18.8, of 2: 13.3, of 10: 24.3. See bench/classifiers.py. A fit whose
-members hold more than ``split_rows`` (200) rows each is cut into at least two batches,
-which ``n_jobs`` processes train at once (:func:`apl.background.share`): late in a
-PickPlace1D run every ``Covers`` fit runs to the iteration cap, and this is what the
-second core can take of it (docs/performance.md, session 15). Smaller fits stay one batch,
-since a fork costs more than half of them.
+default, ``torch.baddbmm`` under Adam). The loss is the sum of the members' mean binary
+cross-entropies, so each member's gradient is exactly its own, and Adam, being elementwise,
+then updates each member as if it were trained alone: the batched ensemble computes what a
+loop over members computes, only faster, up to rounding. Batched kernels round differently
+for different batch sizes, and a fit amplifies that, so a member's final weights depend on
+how many members share its batch (docs/notes/2026-12-17-performance-s08-stop-at-a-kink.md):
+changing the batching is a change of results. How many members share a batch depends on the
+data: about 10,000 rows x members per batch (``batch_rows``), so all ten for PickPlace1D's
+few hundred examples. Past that the activations outgrow the CPU cache and one big batch is
+slower than a loop; measured (CPU ms per step of all ten members, best of 3): 500 rows:
+loop 5.6, batches of 10: 1.6; 2,000 rows: loop 10.1, of 5: 5.4, of 10: 7.6; 5,000 rows:
+loop 18.8, of 2: 13.3, of 10: 24.3. See bench/classifiers.py. A fit whose members hold more
+than ``split_rows`` (200) rows each is cut into at least two batches, which ``n_jobs``
+processes train at once (:func:`apl.background.share`): late in a PickPlace1D run every
+``Covers`` fit runs to the iteration cap, and this is what the second core can take of it
+(docs/notes/2026-12-18-performance-s15-shared-fit.md). Smaller fits stay one batch, since a
+fork costs more than half of them.
 
 Training is full batch.
 The sigmoid is folded into the loss (``binary_cross_entropy_with_logits``), which is the
@@ -163,9 +163,9 @@ class MLPEnsemble(BinaryClassifier):
       (``DEFAULT_MAX_ITER``: Adam 4,000 steps, L-BFGS 400 iterations). 400, not 1,000:
       late in a PickPlace1D run the active learner's ``Covers`` rows crowd the class
       boundary, no member meets ``tol``, and every fit ran to the cap (666 rows: 4.5 s
-      CPU at 1,000, 2.2 s at 400, held-out accuracy 1.0 either way; docs/performance.md,
-      session 13). The paper's 100,000 Adam steps take minutes per retraining on two
-      cores.
+      CPU at 1,000, 2.2 s at 400, held-out accuracy 1.0 either way;
+      docs/notes/2026-12-18-performance-s13-protocol-runs-cap-400.md). The paper's
+      100,000 Adam steps take minutes per retraining on two cores.
     * ``tol``: stop once every member's loss on every one of its training rows is below
       this: each member then gives every example in its bag a probability within
       1 - exp(-tol) of its label, so where every member saw an example the ensemble's
@@ -708,9 +708,10 @@ def _loss_and_grad(
     ``params`` alternate stacked weights (a, in, out) and biases (a, 1, out), the last
     layer's logits going through the sigmoid folded into the loss; hidden layers are ReLU.
     Written out by hand, in numpy (checked against torch's autograd in
-    tests/test_fitting.py): for these small networks autograd's bookkeeping cost as much
+    tests/test_fitting.py): for these small networks autograd's bookkeeping costs as much
     as the arithmetic, and numpy's float64 matmul of a stack of (r, 32) by (32, 32)
-    matrices took a third of ``torch.bmm``'s time here (docs/performance.md, session 19).
+    matrices takes a third of ``torch.bmm``'s time
+    (docs/notes/2026-12-21-performance-s19-numpy-fits.md).
     """
     hidden, out = mlp.forward(params, X)
     logits = out[..., 0]

@@ -30,8 +30,8 @@ from apl.plugins.planners.symk import SymkPlanner
 #: (apl.planning.distinct), Blocks seed 0's tasks needed at most 53,000 at the first
 #: retraining and 25,000 at 200 transitions, while every task of its 60-transition
 #: checkpoint ran past 200,000 (7-10 s on a busy machine) and left SymK too little time
-#: (docs/performance.md, session 6). The budget was 200,000 before that change, when the
-#: first retraining's tasks needed up to 149,000
+#: (docs/notes/2026-12-17-performance-s06-distinct-objects.md); without distinct objects
+#: the first retraining's tasks needed up to 149,000
 MAX_WORK = 60_000
 
 

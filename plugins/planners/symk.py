@@ -4,9 +4,9 @@ unified-planning's SymK engine first parses the PDDL apl wrote, with pyparsing, 
 writes it out again for SymK's own translator. On learned Blocks domains (210-372 ground
 operators) that parse took 1.1-1.3 s of a 3.8-s call, and the engine's result polling
 most of the rest, where the driver run on the same files took 1.2-2.0 s for the same 8
-plans (docs/performance.md, session 9). So apl runs the driver itself, as a
-:class:`~apl.plugins.planners.command.CommandPlanner`: same binary, same search, same
-plans, without the round trip.
+plans (docs/notes/2026-12-17-performance-s09-blocks-evaluation-symk.md). So apl runs the
+driver itself, as a :class:`~apl.plugins.planners.command.CommandPlanner`: same binary,
+same search, same plans, without the round trip.
 """
 
 from __future__ import annotations
