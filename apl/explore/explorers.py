@@ -167,7 +167,8 @@ class Lookahead(_PlanFollower):
     next state and probabilities instead of simulating and classifying again. The sampled
     trajectories, and so the plan, are the same either way. In Blocks most actions have
     no continuous parameters (Pick, Stack), so 73-83% of a late run's lookahead steps
-    repeat one; in Two Rooms 25-55%; in PickPlace1D almost none (docs/performance.md).
+    repeat one; in Two Rooms 25-55%; in PickPlace1D almost none
+    (docs/notes/2026-12-17-performance-s10-lookahead-memo.md).
 
     A visited state's score sums the entropy of every ground atom, or with ``true_only``
     of those classified true; ``repeated_objects`` adds the groundings with a repeated

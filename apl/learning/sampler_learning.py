@@ -8,7 +8,8 @@ with Adam (the paper: as Chitnis et al. 2021, without their discriminator and re
 sampling) for ``SAMPLER_ITERATIONS`` = 1,000 iterations, as the authors' code does, from
 ``SAMPLER_RESTARTS`` = 8 initialisations at once, keeping the best (see :func:`fit_sampler`).
 
-Both settings were measured on PickPlace1D ``main`` (docs/results.md). Restarts: with one
+Both settings were measured on PickPlace1D ``main``
+(docs/notes/2026-12-15-results-s03-active-loop.md). Restarts: with one
 initialisation some fits fail; one place sampler, after 282 transitions, sent 1 of 190
 draws into a place region and tasks solved fell from 50 to 5 for an episode. On the
 place-and-cover partition of a 132-transition run (85 transitions, expert

@@ -3,13 +3,13 @@
 The paper gives each task 10 s. Counted on the wall clock, those seconds depend on what
 else the machine runs: at load 6-8 on this project's 2-core machine a process gets a
 quarter of a core, and a Blocks evaluation that solved 50 of 50 tasks before and after
-solved 19 with 31 tasks stopped by the clock (docs/results.md, seed 1 at 640
-transitions). CPU seconds of the planning itself do not grow with the load, so apl
-counts a task's limit in them: those of the thread that plans (:func:`time.thread_time`,
-so neither another thread of a Dask worker nor a forked evaluation beside it is
-counted) plus those of the planner processes it ran and waited for, which the caller
-adds as :attr:`Clock.children_s`. On an idle machine a CPU second is a wall second, so
-the paper's behaviour is kept there.
+solved 19 with 31 tasks stopped by the clock (Blocks seed 1 at 640 transitions:
+docs/notes/2026-12-17-results-s10-blocks-main-seed1.md). CPU seconds of the planning
+itself do not grow with the load, so apl counts a task's limit in them: those of the
+thread that plans (:func:`time.thread_time`, so neither another thread of a Dask worker
+nor a forked evaluation beside it is counted) plus those of the planner processes it ran
+and waited for, which the caller adds as :attr:`Clock.children_s`. On an idle machine a
+CPU second is a wall second, so the paper's behaviour is kept there.
 
 A limit in CPU seconds alone would let a planner that blocks without computing (a hung
 binary, a sleeping plugin) hold a task forever, so the wall clock still stops a task
