@@ -6,13 +6,13 @@ interpreter).
 
 Late in a PickPlace1D ``main`` run, every ``Covers`` fit runs to the L-BFGS cap: the
 active learner's rows crowd the class boundary, and the per-row tolerance is out of reach
-(docs/performance.md, session 13). This fits the default ``MLPEnsemble`` (10 bootstrap
-members, L-BFGS, its default cap) on ``--rows`` expert-labelled ``Covers`` atoms of
-demonstration states (bench/classifiers.py's data), with the least tolerance allowed, so
-that every member runs to the cap as those fits do. The figures are the best of
-``--repeats`` fits, after a warm-up fit: wall seconds, and CPU seconds of this process and
-of the forked child that trains half the members when ``--n-jobs`` is 2 (the default; a
-shared machine's waiting is in the wall time only).
+(docs/notes/2026-12-18-performance-s13-protocol-runs-cap-400.md). This fits the default
+``MLPEnsemble`` (10 bootstrap members, L-BFGS, its default cap) on ``--rows``
+expert-labelled ``Covers`` atoms of demonstration states (bench/classifiers.py's data),
+with the least tolerance allowed, so that every member runs to the cap as those fits do.
+The figures are the best of ``--repeats`` fits, after a warm-up fit: wall seconds, and CPU
+seconds of this process and of the forked child that trains half the members when
+``--n-jobs`` is 2 (the default; a shared machine's waiting is in the wall time only).
 
 A benchmark, not a test: it asserts nothing.
 """

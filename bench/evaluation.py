@@ -5,8 +5,9 @@ above what the sample budget allows (``--timeout``, default 1,000 CPU s), so tha
 budget (``max_samples``), not the machine's load, decides every task. Then two builds
 given the same run folder must agree on everything but time: the digest (SHA-256 of each
 task's outcome, plan and continuous actions) says whether they do, and the CPU seconds
-(of the evaluation alone, start-up excluded) say which is faster. Session 18's exact
-evaluation shortcuts were checked this way (docs/performance.md).
+(of the evaluation alone, start-up excluded) say which is faster. This is how an
+evaluation shortcut is checked to be exact
+(docs/notes/2026-12-21-performance-s18-evaluation-shortcuts.md).
 
     python bench/evaluation.py RUN [--tasks 12] [--timeout 1000] [--repeats 1]
 """
