@@ -1,5 +1,5 @@
 """apl from Python, used as a notebook would: ``apl.learn``, ``apl.load_run`` and
-``apl.make``'s Gymnasium environments (issue 17 item 6)."""
+``apl.make``'s Gymnasium environments."""
 
 from __future__ import annotations
 

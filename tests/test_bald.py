@@ -1,4 +1,4 @@
-"""The ``bald`` query policy (issue 19): it asks exactly the atoms whose BALD score, the
+"""The ``bald`` query policy: it asks exactly the atoms whose BALD score, the
 mutual information between the answer and the ensemble member, exceeds α; it tells the
 members' disagreement from their shared doubt, which entropy does not; a run builds it at
 the config's α; and a classifier without members is refused in one line.

@@ -1,4 +1,4 @@
-"""Blocks learns (issue 14): clean physics, sound operators and samplers, refinement that
+"""Blocks learns: clean physics, sound operators and samplers, refinement that
 does not burn its budget, and the expert's interpretation as a classifier plugin.
 
 Each test failed before its fix; docs/domains.md ("Blocks: why it did not learn, and the

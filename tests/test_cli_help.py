@@ -1,4 +1,4 @@
-"""A command line that explains itself (issue 17 item 3): choices and defaults in ``--help``,
+"""A command line that explains itself: choices and defaults in ``--help``,
 ``-h``, ``--version``, shell completion, ``learn``'s planning options, and third-party
 output silenced unless ``--verbose``."""
 

@@ -1,4 +1,4 @@
-"""Plans a user can see (issue 17 item 1): ``apl plan --out`` writes each plan found, in a
+"""Plans a user can see: ``apl plan --out`` writes each plan found, in a
 file a validator reads, and its continuous actions; ``--json`` gives each task's outcome
 and reason (log.txt names the step of a sketch that did not refine); ``apl pddl --run``
 prints a run's learned domain; ``apl render --run`` animates the learned models' plan for

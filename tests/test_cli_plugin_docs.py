@@ -1,4 +1,4 @@
-"""A first classifier plugin written from docs/plugins.md alone (issue 17 item 5): the
+"""A first classifier plugin written from docs/plugins.md alone: the
 function form with the documented signature, options from ``classifier_options``, the
 files of a plugin folder, ``apl plugins`` on a broken file, a run that finds its plugin
 folder again, and the documented way to run ``check_classifier`` on a registered plugin."""

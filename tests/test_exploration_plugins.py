@@ -1,7 +1,7 @@
-"""Explorers and query policies are plugins (issue 18, item 1): every registered one passes
-its conformance check, the checks catch what they promise to, the approaches name
-registered plugins, and a drop-in explorer and query policy written from docs/plugins.md
-alone are used by ``apl learn --explorer NAME --query-policy NAME``."""
+"""Explorers and query policies are plugins: every registered one passes its conformance
+check, the checks catch what they promise to, the approaches name registered plugins, and
+a drop-in explorer and query policy written from docs/plugins.md alone are used by
+``apl learn --explorer NAME --query-policy NAME``."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The hybrid explorer (issue 19): GLIB's plan to a babbled goal first, then lookahead from
+"""The hybrid explorer: GLIB's plan to a babbled goal first, then lookahead from
 the state that plan reached, then a new goal; lookahead at once when no goal plan is
 found; random actions when neither plans; and ``apl learn --explorer hybrid`` runs.
 

@@ -1,40 +1,32 @@
 """Whole learning runs that must solve tasks: the suite fails when active learning breaks.
 
 Each run is the loop as ``apl learn`` runs it, seeded, with real components throughout,
-evaluated at its start and its end. The bars come from runs of this build measured on 17
-December 2026 (``python /tmp`` script calling these tests' helpers; the figures are in
-docs/results.md, "Learning runs in the suite"), set below what was measured:
+evaluated at its start and its end. Each bar sits below what this build's run measured
+(docs/notes/2026-12-17-results-learning-runs-in-the-suite.md), with room for the rounding
+of the platform's BLAS kernels, which pick themselves by CPU (tests/test_pinned_metrics.py,
+docs/reproducing.md):
 
 * PickPlace1D ``main``, seed 0, 90 transitions, 50 tasks: measured 50/50 at a query cost
-  of 103 (session 4's committed seed-0 run: 49/50 at 90, and only 4/50 at 30: this seed
-  learns ``Covers`` between 60 and 75 transitions). Bar: 45/50. ``ask-all``'s query cost
-  after 30 transitions: 280, more than ``main`` asks in 90.
-* Two Rooms ``main``, seed 0, 80 transitions, 20 tasks. At 60 transitions (the budget
-  until session 25) it measured 16/20 at a query cost of 414, 3 of the first 5 tasks solved
-  with plans the reference domain accepts; session 25's AMD EPYC of family 26 (Zen 5), on
-  which numpy's OpenBLAS runs its Haswell kernels (tests/test_pinned_metrics.py), measured
-  10/20 with 2 of 5 valid, below the bar of 12/20, and passed it when forced onto the
-  SkylakeX kernels (``OPENBLAS_CORETYPE=SkylakeX``: 17/20, 3 of 5): the rounding, not the
-  build, moved it, at a budget where the run is still learning. At 80 transitions the
-  Haswell kernels measured 18/20 (query cost 644) and the SkylakeX kernels 15/20 (677),
-  4 of 5 valid each. Bars: 12/20 (the start solves at most 2), and 2 of 5.
-* Blocks ``main`` (slow tier), seed 1, 160 transitions, 20 tasks: measured 16/20 at a query
-  cost of 1,286 (18 December 2026, bootstrap members; at 100 transitions seeds 0-2 solved
-  1, 0 and 1: bootstrap members learn Blocks later than members on every row, whose seed
-  0 solved 17/20 at 100, but on every seed; docs/results.md, "Bootstrap members"). The
-  same build measured 11/20 (query cost 1,219; 4 of the first 5 with valid reference
-  plans) on 21 December 2026, on an AMD EPYC with AVX-512 where the earlier machine had
-  AVX2 only: the numeric libraries pick their kernels by CPU, their rounding differs, and
-  Blocks at 160 transitions is sensitive to it. Session 19 moved the fits to numpy (a
-  change of rounding, which issue 13's learning check of 5 seeds per domain passed;
-  docs/performance.md): on the AMD EPYC, 10/20 (query cost 1,281), 2 of the first 5 and
-  5 of the first 10 tasks with valid reference plans. With the robot's ``fingers``
+  of 103 (this seed learns ``Covers`` between 60 and 75 transitions: a committed seed-0
+  run solved only 4/50 at 30). Bar: 45/50. ``ask-all``'s query cost after 30 transitions:
+  280, more than ``main`` asks in 90.
+* Two Rooms ``main``, seed 0, 80 transitions, 20 tasks: 80, not 60, because at 60 the run
+  is still learning and the kernels' rounding alone moves it across the bar (10/20 on an
+  AMD EPYC of family 26, whose OpenBLAS runs its Haswell kernels; 17/20 on the same
+  machine with ``OPENBLAS_CORETYPE=SkylakeX``). At 80 transitions the Haswell kernels
+  measure 18/20 (query cost 644) and the SkylakeX kernels 15/20 (677), 4 of the first 5
+  valid each. Bars: 12/20 (the start solves at most 2), and 2 of 5.
+* Blocks ``main`` (slow tier), seed 1, 160 transitions, 20 tasks: bootstrap members learn
+  Blocks later than members trained on every row, but on every seed (docs/results.md,
+  "Bootstrap members"), and Blocks at 160 transitions is sensitive to the kernels'
+  rounding: the measurements range from 16/20 (query cost 1,286, an AVX2 machine, torch's
+  fits) to 10/20 (query cost 1,281, an AVX-512 AMD EPYC, numpy's fits;
+  docs/notes/2026-12-21-performance-s19-numpy-fits.md). With the robot's ``fingers``
   feature 1 open and 0 closed (the default, the authors' values; docs/deviations.md), the
-  AMD EPYC measures 10/20 (query cost 1,056) and 3 of the first 10; with the fingers in
-  metres the same build measures 12/20 and 6 of 10. The seed is an unlucky one for the
-  new feature: seeds 0 and 2 measure 11/20 and 16/20 (4 and 8 of the first 10) with it,
-  10/20 and 1/20 (3 and 1) with the fingers in metres. Bars: 10/20, and 3 of the first 10 with valid
-  reference plans (10 tasks, so that more plans are validated than the first 5 gave).
+  AMD EPYC measures 10/20 (query cost 1,056) and 3 of the first 10 with valid reference
+  plans; the seed is an unlucky one for that feature (seeds 0 and 2 measure 11/20 and
+  16/20). Bars: 10/20, and 3 of the first 10 with valid reference plans (10 tasks, so that
+  more plans are validated than the first 5 give).
 
 The plans of the solved tasks are then checked against the *reference* domain: the states
 an executed plan passes through, abstracted by the expert, must be a plan of the

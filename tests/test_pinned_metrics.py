@@ -1,5 +1,5 @@
-"""Short runs' metrics, pinned across refactors (issue 18: "a test pins one short run's
-metrics across the refactor").
+"""Short runs' metrics, pinned across refactors: a refactor that changes no behaviour keeps
+every line.
 
 The expected lines were computed at commit 8935bcc, before explorers and query policies
 became registry plugins; the same config and seed must keep giving them, line by line.
@@ -8,36 +8,26 @@ draw from the run's generators. GLIB is left out: at 8935bcc its goal plans were
 by ``glib_timeout`` seconds alone (``glib_max_samples`` came later), so on a loaded
 machine its runs then differed from one another. A change that alters these numbers on
 purpose (a better learner) updates them here and says so: bootstrap ensemble members
-(issue 14, session 12) did. Their bags of the initial 1 + 1 labelled atoms per predicate
-often hold one class, so the 0-transition classifiers, and the operators learned through
-them from the demonstrations, changed (5 operators became 2); in this tiny budget (3
-members, 200 iterations) `main` then solved none of the 4 tasks (since session 19's numpy
-fits, 2 and 4 of them at 6 and 9 transitions).
+did (docs/notes/2026-12-18-results-s12-bootstrap-members.md). Their bags of the initial
+1 + 1 labelled atoms per predicate often hold one class, so the 0-transition classifiers,
+and the operators learned through them from the demonstrations, change (5 operators
+become 2); in this tiny budget (3 members, 200 iterations) `main` solves 2 and 4 of the
+4 tasks at 6 and 9 transitions.
 
 `main`'s lines also depend on the processor. Its entropy decisions sit close to the
-threshold, and the BLAS libraries pick kernels by instruction set, which round
-differently: with torch's kernels, the AVX-512 Intel Xeon of session 13 and the AVX2 AMD
-EPYC of session 14 agreed until 6 transitions, then differed by two queries at 9, and
-pinning the kernels (``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``, ``OPENBLAS_CORETYPE``) did not
-make them agree. So `main`'s pin is kept per platform (vendor, the instruction set torch
-reports and, since session 25, OpenBLAS's core: below). On a platform with no pin of its
-own, the test is skipped, and the skip message prints the lines to pin. Session 19 moved
-the ensemble's L-BFGS objective and the samplers' training from torch to numpy (a change
-of rounding, checked by issue 13's learning check); its lines were pinned on the AVX-512
-AMD EPYC it ran on, and the two older platforms' pins, made with torch's kernels, were
-dropped rather than kept wrong. The random case draws no decision from the classifiers'
-rounding, and it is the same everywhere.
-
-Since session 19 the fits run on numpy, whose OpenBLAS picks its kernels by the core it
-detects, not by the instruction set alone: session 25's AMD EPYC of family 26 (Zen 5)
-reports AVX-512 like session 19's, but OpenBLAS 0.3.31 does not know that core and falls
-back to its Haswell kernels, and `main` there solved 3 tasks with 3 operators at 6
-transitions where the pin said 2 with 4 (the same at 3c04cf3, where the pin was made).
-Forced onto OpenBLAS's SkylakeX or Cooperlake kernels (``OPENBLAS_CORETYPE``), the same
-machine gives session 19's lines exactly, as it should if session 19's AVX-512 EPYC was a
-Zen 3 or 4, which OpenBLAS runs on those kernels. So the platform (apl.provenance.platform, which
-each run's build.json records) also names OpenBLAS's core, and session 19's pin stands
-under both of those cores.
+threshold, and the BLAS libraries pick kernels by the processor, which round
+differently; pinning the kernels (``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``,
+``OPENBLAS_CORETYPE``) does not make two platforms agree. So `main`'s pin is kept per
+platform: the vendor, the instruction set torch reports, and OpenBLAS's core, since the
+fits run on numpy, whose OpenBLAS picks its kernels by the core it detects, not by the
+instruction set alone (apl.provenance.platform, which each run's build.json records;
+docs/reproducing.md). An AMD EPYC of family 26 (Zen 5) reports AVX-512, but OpenBLAS
+0.3.31 does not know that core and runs its Haswell kernels, where `main` solves 3 tasks
+with 3 operators at 6 transitions instead of 2 with 4; forced onto the SkylakeX or
+Cooperlake kernels it gives the AVX-512 pin's lines exactly, so that pin stands under
+both of those cores. On a platform with no pin of its own, the test is skipped, and the
+skip message prints the lines to pin. The random case draws no decision from the
+classifiers' rounding, and it is the same everywhere.
 """
 
 from __future__ import annotations
@@ -64,7 +54,7 @@ n_members = 3
 
 #: per metrics line: (transitions, query cost, solved, labelled atoms, operators) and the
 #: queries per predicate
-SESSION_19_ZEN4 = [
+AVX512_EPYC = [
     ((0, 0, 0, 6, 2), {}),
     ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),
     ((6, 46, 2, 52, 4), {"Covers": 32, "HandEmpty": 4, "Holding": 10}),
@@ -72,8 +62,8 @@ SESSION_19_ZEN4 = [
 ]
 PINNED: dict[str, dict[str, list[Any]]] = {
     "main": {
-        "AuthenticAMD/AVX512/SkylakeX": SESSION_19_ZEN4,
-        "AuthenticAMD/AVX512/Cooperlake": SESSION_19_ZEN4,
+        "AuthenticAMD/AVX512/SkylakeX": AVX512_EPYC,
+        "AuthenticAMD/AVX512/Cooperlake": AVX512_EPYC,
         "AuthenticAMD/AVX512/Haswell": [
             ((0, 0, 0, 6, 2), {}),
             ((3, 28, 0, 34, 4), {"Covers": 16, "HandEmpty": 4, "Holding": 8}),

@@ -180,8 +180,8 @@ def test_two_runs_at_once_on_busy_cores_write_the_same_metrics(tmp_path: Path) -
     assert [run.returncode for run in runs] == [0, 0], errors
     first, second = _metrics(tmp_path / "a"), _metrics(tmp_path / "b")
     # a run that learns, so that equal metrics mean something. Its best evaluation, not its
-    # last: the last depends on the processor's rounding (4 of 20 at 15 transitions on
-    # session 13's Intel Xeon, 2 on session 14's AMD EPYC, whose evaluations read 2, 6, 6,
-    # 4 and 2 of 20 at 3-15 transitions)
+    # last: the last depends on the processor's rounding (4 of 20 at 15 transitions on an
+    # AVX-512 Intel Xeon, 2 on an AVX2 AMD EPYC, whose evaluations read 2, 6, 6, 4 and 2 of
+    # 20 at 3-15 transitions)
     assert len(first) == 6 and max(m["solved"] for m in first) >= 3, first
     assert first == second

@@ -208,8 +208,9 @@ def _as_an_older_build_wrote_it(run: Path, key: str) -> None:
 def test_a_run_an_older_build_made_is_read_with_the_new_keys_defaults(
     finished_run: Path, tmp_path: Path, command: str
 ) -> None:
-    """Committed study cells and users' old run folders lack the keys added since (session
-    9 added ``glib_max_samples``); they used to be refused as a config changed by hand."""
+    """Committed study cells and users' old run folders lack the keys added since (such as
+    ``glib_max_samples``); they are read with those keys' defaults, not refused as a config
+    changed by hand."""
     run = Path(shutil.copytree(finished_run, tmp_path / "run"))
     _as_an_older_build_wrote_it(run, "glib_max_samples")
     before = (run / "metrics.jsonl").read_bytes()

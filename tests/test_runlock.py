@@ -1,4 +1,4 @@
-"""A run folder has one owner, and a folder that is not a run is never written (issue 16)."""
+"""A run folder has one owner, and a folder that is not a run is never written."""
 
 from __future__ import annotations
 

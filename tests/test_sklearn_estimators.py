@@ -1,5 +1,4 @@
-"""The built-in classifiers are scikit-learn estimators, and any estimator is a plugin
-(issue 17 item 2).
+"""The built-in classifiers are scikit-learn estimators, and any estimator is a plugin.
 
 scikit-learn's own conformance suite runs on ``MLPEnsemble`` and ``RandomForest`` through
 ``parametrize_with_checks``, every check as its own test. None is expected to fail; two skip
