@@ -143,6 +143,21 @@ def test_report_needs_runs(tmp_path: Path) -> None:
         find_runs([tmp_path / "missing"])
 
 
+def test_the_runs_table_shows_a_condition_made_on_an_older_domain(tmp_path: Path) -> None:
+    """A cell an older build made (its config.json has no domain options) reads as the
+    domain it was made with, and the runs table says so beside today's cells."""
+    root = tmp_path / "runs"
+    write_run(root, "blocks", "main", 0)
+    older = write_run(root, "blocks", "ask-all", 0)
+    data = json.loads((older / "config.json").read_text())
+    del data["domain_options"]
+    (older / "config.json").write_text(json.dumps(data))
+    write_report([root], tmp_path / "out")
+    rows = (tmp_path / "out" / "summary.md").read_text().splitlines()
+    assert "| blocks | main | 1 | 0 | – |" in rows
+    assert "| blocks | ask-all | 1 | 0 | fingers=metres |" in rows
+
+
 def test_report_writes_every_figure_and_table(runs_root: Path, report_dir: Path) -> None:
     out = report_dir
     names = {p.name for p in out.iterdir()} - {"summary.md", MARKER}

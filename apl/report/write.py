@@ -32,7 +32,7 @@ overwritten, and only the report's own files are ever deleted from it.
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -323,13 +323,27 @@ WRITTEN = (
 
 
 def _runs_table(groups: dict[tuple[str, str], list[RunData]]) -> str:
-    lines = ["| domain | condition | runs | seeds |", "|---|---|---:|---|"]
+    """Each condition's runs and seeds, and the domain options they were made with: a
+    condition made on another version of its domain (an older build's run reads as the
+    options that give that domain, ``apl.config.LEGACY_DOMAIN_OPTIONS``) is compared with
+    the others across two domains, which the table lets a reader see."""
+    lines = ["| domain | condition | runs | seeds | domain options |", "|---|---|---:|---|---|"]
     for (d, c), members in sorted(
         groups.items(), key=lambda kv: (_domain_order(kv[0][0]), condition_order(kv[0][1]))
     ):
         seeds = ", ".join(str(s) for s in sorted(r.config.seed for r in members))
-        lines.append(f"| {d} | {c} | {len(members)} | {seeds} |")
-    return "\n".join(lines) + "\n"
+        options = sorted({_options_text(r.config.domain_options) for r in members})
+        lines.append(f"| {d} | {c} | {len(members)} | {seeds} | {'; '.join(options)} |")
+    note = (
+        "\nDomain options: the `[domain_options]` a run was made with (– for the domain's "
+        "defaults). Conditions of one domain with different options ran on different "
+        "versions of it (docs/deviations.md lists the cells made before a default changed).\n"
+    )
+    return "\n".join(lines) + "\n" + note
+
+
+def _options_text(options: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in sorted(options.items())) or "–"
 
 
 def shown(path: Path) -> str:
