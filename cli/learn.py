@@ -17,9 +17,19 @@ from .app import app
 from .common import PluginsOption, ProgressLines, TrustRunOption, fail, registry
 from .options import (
     PLANNER_FLAGS,
+    ClassifierOption,
     ConfigOption,
+    EvalEveryOption,
+    EvalTasksOption,
+    ExplorerOption,
+    LabelNoiseOption,
+    MaxEpisodesOption,
     PlannerCommandOption,
     PlannerMemoryOption,
+    PlannerOption,
+    QueryPolicyOption,
+    TransitionNoiseOption,
+    TransitionsOption,
     fixed_choice,
     from_command_line,
     learn_option,
@@ -43,24 +53,16 @@ def learn(
     ctx: typer.Context,
     domain: str = learn_option("domain", **plugin_choice("domains", "Domain to learn in")),
     approach: str = learn_option("approach", **fixed_choice(tuple(APPROACHES), "Approach")),
-    explorer: str | None = learn_option(
-        "explorer", show_default="the approach's", **plugin_choice("explorers", "Explorer")
-    ),
-    query_policy: str | None = learn_option(
-        "query_policy",
-        show_default="the approach's",
-        **plugin_choice("query_policies", "Query policy"),
-    ),
-    classifier: str = learn_option(
-        "classifier", **plugin_choice("classifiers", "Predicate classifier")
-    ),
-    planner: str = learn_option("planner", **plugin_choice("planners", "Task planner")),
+    explorer: str | None = ExplorerOption,
+    query_policy: str | None = QueryPolicyOption,
+    classifier: str = ClassifierOption,
+    planner: str = PlannerOption,
     planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
     planner_memory: int | None = PlannerMemoryOption,
     seed: int = learn_option("seed", help="Seed of everything random."),
-    transitions: int = learn_option("transitions", help="Exploration budget in transitions."),
-    eval_every: int = learn_option("eval_every", help="Evaluate every this many episodes."),
-    eval_tasks: int = learn_option("eval_tasks", "--tasks", help="Evaluation tasks."),
+    transitions: int = TransitionsOption,
+    eval_every: int = EvalEveryOption,
+    eval_tasks: int = EvalTasksOption,
     timeout: float = learn_option(
         "timeout",
         help=f"Planning CPU seconds per test task (the wall clock stops it at {WALL_FACTOR:g}x).",
@@ -70,15 +72,9 @@ def learn(
     max_samples: int = learn_option(
         "max_samples", help="Refinement samples per task: the work budget that decides it."
     ),
-    max_episodes: int | None = learn_option(
-        "max_episodes", show_default="budget / horizon", help="Cap on episodes."
-    ),
-    label_noise: float = learn_option(
-        "label_noise", help="Flip each expert answer with this probability."
-    ),
-    transition_noise: float = learn_option(
-        "transition_noise", help="Std of placed-block noise, PickPlace1D."
-    ),
+    max_episodes: int | None = MaxEpisodesOption,
+    label_noise: float = LabelNoiseOption,
+    transition_noise: float = TransitionNoiseOption,
     expert: str = learn_option("expert", **fixed_choice(EXPERTS, "Expert")),
     profile: str | None = profile_option(),
     config: Path = ConfigOption,

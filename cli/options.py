@@ -105,6 +105,30 @@ def profile_option() -> Any:
     )
 
 
+#: the options ``apl learn`` and ``apl sweep`` share, each a LearnConfig key
+ExplorerOption = learn_option(
+    "explorer", show_default="the approach's", **plugin_choice("explorers", "Explorer")
+)
+QueryPolicyOption = learn_option(
+    "query_policy", show_default="the approach's", **plugin_choice("query_policies", "Query policy")
+)
+ClassifierOption = learn_option(
+    "classifier", **plugin_choice("classifiers", "Predicate classifier")
+)
+PlannerOption = learn_option("planner", **plugin_choice("planners", "Task planner"))
+TransitionsOption = learn_option("transitions", help="Exploration budget in transitions.")
+EvalEveryOption = learn_option("eval_every", help="Evaluate every this many episodes.")
+EvalTasksOption = learn_option("eval_tasks", "--tasks", help="Evaluation tasks.")
+MaxEpisodesOption = learn_option(
+    "max_episodes", show_default="budget / horizon", help="Cap on episodes."
+)
+LabelNoiseOption = learn_option(
+    "label_noise", help="Flip each expert answer with this probability."
+)
+TransitionNoiseOption = learn_option(
+    "transition_noise", help="Std of placed-block noise, PickPlace1D."
+)
+
 #: the planner options that have flags of their own (``--planner-command``,
 #: ``--planner-memory``): parameter name -> option of the ``command`` planner
 PLANNER_FLAGS = {"planner_command": "command", "planner_memory": "memory_mb"}

@@ -18,12 +18,20 @@ from apl.config import APPROACHES, PAPER_APPROACHES, LearnConfig
 from .app import app
 from .common import PluginsOption, registry
 from .options import (
+    ClassifierOption,
     ConfigOption,
+    EvalEveryOption,
+    EvalTasksOption,
+    ExplorerOption,
+    LabelNoiseOption,
+    MaxEpisodesOption,
     PlannerCommandOption,
     PlannerMemoryOption,
+    PlannerOption,
+    QueryPolicyOption,
+    TransitionNoiseOption,
+    TransitionsOption,
     from_command_line,
-    learn_option,
-    plugin_choice,
     plugin_names,
     profile_option,
     with_planner_flags,
@@ -65,34 +73,18 @@ def sweep(
         show_default="the usable cores",
         help="Worker processes of the local cluster.",
     ),
-    transitions: int = learn_option("transitions", help="Exploration budget, transitions."),
-    eval_every: int = learn_option("eval_every", help="Evaluate every this many episodes."),
-    eval_tasks: int = learn_option("eval_tasks", "--tasks", help="Evaluation tasks."),
-    max_episodes: int | None = learn_option(
-        "max_episodes", show_default="budget / horizon", help="Cap on episodes."
-    ),
-    explorer: str | None = learn_option(
-        "explorer",
-        show_default="each approach's",
-        **plugin_choice("explorers", "Explorer of every cell"),
-    ),
-    query_policy: str | None = learn_option(
-        "query_policy",
-        show_default="each approach's",
-        **plugin_choice("query_policies", "Query policy of every cell"),
-    ),
-    classifier: str = learn_option(
-        "classifier", **plugin_choice("classifiers", "Predicate classifier")
-    ),
-    planner: str = learn_option("planner", **plugin_choice("planners", "Task planner")),
+    transitions: int = TransitionsOption,
+    eval_every: int = EvalEveryOption,
+    eval_tasks: int = EvalTasksOption,
+    max_episodes: int | None = MaxEpisodesOption,
+    explorer: str | None = ExplorerOption,
+    query_policy: str | None = QueryPolicyOption,
+    classifier: str = ClassifierOption,
+    planner: str = PlannerOption,
     planner_command: str | None = PlannerCommandOption,  # these two: planner_flags(ctx)
     planner_memory: int | None = PlannerMemoryOption,
-    label_noise: float = learn_option(
-        "label_noise", help="Flip each expert answer with this probability."
-    ),
-    transition_noise: float = learn_option(
-        "transition_noise", help="Std of placed-block noise, PickPlace1D."
-    ),
+    label_noise: float = LabelNoiseOption,
+    transition_noise: float = TransitionNoiseOption,
     profile: str | None = profile_option(),
     config: Path = ConfigOption,
     plugins: list[Path] = PluginsOption,
