@@ -266,8 +266,11 @@ class LearnConfig:
     def query_p(self) -> float:
         """Ask Randomly's chance per atom: ``random_query_p``, or where it is None the rate
         that matches Main's query cost in this domain (:data:`MATCHED_RANDOM_QUERY_P`)."""
-        if self.random_query_p is not None:
-            return self.random_query_p
+        return self.matched_query_p if self.random_query_p is None else self.random_query_p
+
+    @property
+    def matched_query_p(self) -> float:
+        """The rate that matches Main's query cost in this domain (the paper's elsewhere)."""
         return MATCHED_RANDOM_QUERY_P.get(self.domain, PAPER_RANDOM_QUERY_P)
 
     @property
@@ -305,10 +308,7 @@ class LearnConfig:
         ):
             if options:
                 found.append((setting, _options_text(options)))
-        if (
-            self.query_policy_name == "random"
-            and self.query_p != replace(self, random_query_p=None).query_p
-        ):
+        if self.query_policy_name == "random" and self.query_p != self.matched_query_p:
             found.append(("random query p", f"{self.query_p:g}"))
         if self.classifier != DEFAULT_CLASSIFIER:
             found.append(("classifier", self.classifier))
